@@ -96,6 +96,9 @@ DRIVE_MODES = ("constant", "action")
 RENDER_MODES = ("human", "rgb_array", "depth_array")
 CONTACT_THRESHOLD_N = 1.0
 """A wheel counts as touching when its normal force exceeds this, N."""
+_TEN_DEG = math.radians(10)
+_TOUCH_REACH = ASSUMPTIONS.wheel_radius + 0.01 + 1e-9
+"""Reach of :meth:`Terrain.any_touching` (radius + its default tol, m) plus rounding."""
 RESET_OPTIONS = ("faults",)
 """Keys :meth:`SWCFEnv.reset` accepts in ``options``."""
 MAX_FRAME_SKIP = 1000
@@ -165,6 +168,22 @@ class ObservationLayout:
         return cls(slice(0, 6), slice(6, 12), slice(12, 18), slice(18, 20), slice(20, 22), 22,
                    23, slice(24, 30), slice(30, 36), slice(36, 36 + profile_points), xs,
                    valve_sl, press_sl, n)  # fmt: skip
+
+
+class ActionBox(spaces.Box):
+    """``Box(-1, 1, shape, float32)``, the env's action space, with a faster
+    :meth:`sample`: the same numbers from the same ``np_random`` as
+    :meth:`gymnasium.spaces.Box.sample` (one uniform draw per entry, cast to float32),
+    without its per-call masks over the bound types (≈ 1.5 µs instead of ≈ 17 µs)."""
+
+    def __init__(self, shape: tuple[int, ...], seed: int | None = None) -> None:
+        super().__init__(-1.0, 1.0, shape, np.float32, seed=seed)
+
+    def sample(self, mask: None = None, probability: None = None) -> np.ndarray:
+        """A uniform sample in [−1, 1) per entry (float32), as ``Box.sample`` draws it."""
+        if mask is not None or probability is not None:
+            return super().sample(mask, probability)
+        return self.np_random.uniform(-1.0, 1.0, self.shape).astype(self.dtype)
 
 
 class SWCFEnv(gym.Env, EzPickle):
@@ -338,7 +357,7 @@ class SWCFEnv(gym.Env, EzPickle):
         self._check_render_settings()
 
         n_act = 6 + (2 if drive_mode == "action" else 0)
-        self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        self.action_space = ActionBox((n_act,))
         self.observation_layout = ObservationLayout.build(
             profile_points,
             self.profile_start,
@@ -382,6 +401,7 @@ class SWCFEnv(gym.Env, EzPickle):
             self._terrain, frame_skip=self.frame_skip, timestep=self.physics_timestep
         )
         self.model, self.data = self.physics.model, self.physics.data
+        self._wheel_site_ids = np.asarray(self.physics.handles.wheel_site_ids)
         self._nominal = {
             "friction": self.model.geom_friction.copy(),
             "mass": self.model.body_mass.copy(),
@@ -451,8 +471,9 @@ class SWCFEnv(gym.Env, EzPickle):
         self._success = False
         self._recorder = EpisodeRecorder(dt=self.dt)
         self._t0 = self.physics.time  # episode time starts after the reset's settling
-        self._last_command = np.zeros(6)
+        self._last_command: list[float] = [0.0] * 6
         self._elapsed_steps = 0
+        self._bind_step_constants()
         self._faults = faults
         self._faults_started = [False] * len(faults)
         self._sensor_faults = sensor
@@ -466,7 +487,7 @@ class SWCFEnv(gym.Env, EzPickle):
             self._start_faults(self._elapsed_steps * self.dt)
         self._elapsed_steps += 1
         p = self.physics
-        com_before = p.com_position()
+        com_z_before = p.com_height()
         self._apply_action(act)
         failure = None
         try:
@@ -474,20 +495,21 @@ class SWCFEnv(gym.Env, EzPickle):
         except PhysicsDivergedError as exc:
             failure = f"divergence: {exc}"
             self._recover_from_divergence()
-        rpy = p.frame_rpy()
+        rpy = p.frame_rpy_floats()
+        roll, pitch = rpy[0], rpy[1]
         if failure is None:
             failure = self._failure(rpy)
-        com = p.com_position()
-        forces = p.wheel_normal_forces()
+        com_z = p.com_height()
+        forces = p._force_mean  # written in place by advance; copied where it is kept
         success = failure is None and self._is_success(rpy)
         newly = success and not self._success
         self._success = self._success or success
         terms = reward_terms(
             self.weights,
             forward_velocity=float(self.data.qvel[0]),
-            com_vertical_velocity=float((com[2] - com_before[2]) / self.dt),
-            roll=float(rpy[0]),
-            pitch=float(rpy[1]),
+            com_vertical_velocity=(com_z - com_z_before) / self._step_dt,
+            roll=roll,
+            pitch=pitch,
             valve_command=self._last_command,
             end_stops=self._end_stops(),
             newly_successful=newly,
@@ -497,18 +519,36 @@ class SWCFEnv(gym.Env, EzPickle):
         # the recorder only reads the contact flag until the first contact
         touching = self._recorder.first_contact_time is None and self._touching_obstacle()
         self._recorder.record(
-            p.time - self._t0, float(com[2]), float(rpy[0]), float(rpy[1]), forces,
-            touching, self._success,
-        )  # fmt: skip
+            p.time - self._t0, com_z, roll, pitch, forces, touching, self._success
+        )
         terminated = failure is not None
-        obs = self._get_obs()
-        info = self._get_info(forces, terms, failure=failure, clipped=clipped)
+        obs = self._get_obs(rpy)
+        info = self._get_info(forces, terms, failure=failure, clipped=clipped, rpy=rpy)
         if self.render_mode == "human":
             self.render()
         return obs, reward, terminated, False, info
 
     # ------------------------------------------------------------------ actions
     def _validate_action(self, action: Any) -> tuple[np.ndarray, int]:
+        """``(action as a new float64 array, number of entries clipped to [−1, 1])``.
+
+        Fast path for the common case (a float array of the right shape, finite, inside
+        the box); anything else goes through :meth:`_validate_action_checked`, which
+        gives the same result and the errors."""
+        if (
+            type(action) is np.ndarray
+            and action.dtype.kind == "f"
+            and action.shape == self.action_space.shape
+        ):
+            act = action.astype(np.float64)  # always a copy
+            for x in act.tolist():
+                if not -1.0 <= x <= 1.0:  # also NaN: every comparison with it is False
+                    break
+            else:
+                return act, 0
+        return self._validate_action_checked(action)
+
+    def _validate_action_checked(self, action: Any) -> tuple[np.ndarray, int]:
         shape = self.action_space.shape
         try:
             raw = np.asarray(action)
@@ -534,37 +574,72 @@ class SWCFEnv(gym.Env, EzPickle):
         return act, clipped
 
     def _apply_action(self, act: np.ndarray) -> None:
+        """Stroke targets → target angles and the servo's normalised command, or valve
+        voltages; plain floats for the six cylinders (the same float operations as the
+        array expressions in the comments), numpy only for the cosine law."""
         p = self.physics
-        a = act[:6]
+        a = act.tolist()[:6]
         if self.action_mode == "stroke":
-            lo, hi, mid = p.stroke_min, p.stroke_max, self._reset_lengths
-            target = np.where(a >= 0, mid + a * (hi - mid), mid + a * (mid - lo))
-            p.target_angle[:] = p.lengths_to_angles(target)  # kin.cylinder_to_angle, clip
-            err = (p.target_angle - p.leg_angles()) * p.ke * p.direction
-            self._last_command = np.clip(err / p.voltage_limit, -1.0, 1.0)
+            # target = where(a >= 0, mid + a (hi − mid), mid + a (mid − lo))
+            target = [
+                m + x * up if x >= 0 else m + x * down
+                for x, (m, up, down) in zip(a, self._stroke_map, strict=True)
+            ]  # fmt: skip
+            angles = p.lengths_to_angles(np.array(target))  # kin.cylinder_to_angle, clip
+            p.target_angle[:] = angles
+            # clip((target_angle − leg_angles) · K_e · s / voltage_limit, −1, 1)
+            q = self.data.qpos.tolist()
+            cmd = []
+            for t, j, ke, s in zip(
+                angles.tolist(), p._leg_list, self._ke_list, self._dir_list, strict=True
+            ):
+                e = (t - q[j]) * ke * s / self._vlim
+                cmd.append(1.0 if e > 1.0 else (-1.0 if e < -1.0 else e))
+            self._last_command = cmd
         else:
-            p.voltage[:] = a * p.voltage_limit
-            self._last_command = a.copy()
+            p.voltage[:] = act[:6] * p.voltage_limit
+            self._last_command = a
         if self.drive_mode == "action":
             speed = 2.0 * ASSUMPTIONS.wheel_speed * np.array([act[6], act[7]])
             p.wheel_speed_cmd[:] = np.tile(speed, 3)  # L, R per wheel pair
 
+    def _bind_step_constants(self) -> None:
+        """Per-episode constants of the step, as plain floats (after reset)."""
+        p = self.physics
+        mid = self._reset_lengths
+        # (mid, hi − mid, mid − lo) per cylinder, the floats of the array expressions
+        self._stroke_map = tuple(
+            zip(
+                mid.tolist(),
+                (p.stroke_max - mid).tolist(),
+                (mid - p.stroke_min).tolist(),
+                strict=True,
+            )
+        )
+        self._ke_list = p.ke.tolist()
+        self._dir_list = p.direction.tolist()
+        self._vlim = float(p.voltage_limit)
+        self._end_lo = (p.stroke_min + 1e-3).tolist()
+        self._end_hi = (p.stroke_max - 1e-3).tolist()
+        self._step_dt = self.dt
+        limit = self.spec.max_episode_steps if self.spec is not None else None
+        self._limit_steps = limit or None
+        t = self._terrain
+        self._step_terrain = t if isinstance(t, StepTerrain) else None
+        self._goal_x = float(t.goal_x)
+
     # ------------------------------------------------------------------ observation / info
-    def _get_obs(self) -> np.ndarray:
+    def _get_obs(self, rpy: tuple[float, float, float] | None = None) -> np.ndarray:
         p, d = self.physics, self.data
         h = p.handles
-        rpy = p.frame_rpy()
-        yaw = float(rpy[2])
-        base = d.site_xpos[h.base_site_id]
-        bx, by = float(base[0]), float(base[1])
+        roll, pitch, yaw = p.frame_rpy_floats() if rpy is None else rpy
+        base = p._v_base
+        bx, by, bz = base.tolist()
         c, sn = math.cos(yaw), math.sin(yaw)
         # one terrain query: the profile points (as Terrain.height_profile spaces them from
         # profile_start) and, last, the point under the base origin
-        offs = self._profile_offsets()
-        x0, y0 = bx + self.profile_start * c, by + self.profile_start * sn
-        hs = self._terrain.heights(
-            np.append(x0 + offs * math.cos(yaw), bx), np.append(y0 + offs * math.sin(yaw), by)
-        )
+        xs, ys = self._profile_points_xy(bx, by, c, sn)
+        hs = self._terrain_heights(xs, ys)
         ground = float(hs[-1])
         forces = p._force_mean
         vel_world = self._vel6
@@ -572,17 +647,22 @@ class SWCFEnv(gym.Env, EzPickle):
                                  vel_world, 0)  # fmt: skip
         lay = self.observation_layout
         obs = np.empty(lay.size)
-        obs[0:6] = d.ten_length[p._ten]
-        obs[6:12] = d.ten_velocity[p._ten]
+        if p._v_ten_len is not None:
+            obs[0:6] = p._v_ten_len
+            obs[6:12] = d.ten_velocity[p._ten_sl]
+        else:
+            obs[0:6] = d.ten_length[p._ten]
+            obs[6:12] = d.ten_velocity[p._ten]
         obs[12:18] = d.qpos[p._leg_qpos]
-        obs[18:20] = rpy[:2]
+        obs[18] = roll
+        obs[19] = pitch
         obs[20:22] = d.qvel[h.root_dof_adr + 3 : h.root_dof_adr + 5]
-        obs[22] = float(base[2]) - ground
-        obs[23] = float(vel_world[3]) * c + float(vel_world[4]) * sn
-        obs[24:30] = forces > CONTACT_THRESHOLD_N
+        obs[22] = bz - ground
+        v = vel_world.tolist()
+        obs[23] = v[3] * c + v[4] * sn
+        np.greater(forces, CONTACT_THRESHOLD_N, out=obs[24:30])
         obs[30:36] = forces
-        obs[lay.profile] = hs[:-1]
-        obs[lay.profile] -= ground
+        np.subtract(hs[:-1], ground, out=obs[lay.profile])
         if lay.valve_states is not None:
             bank = p.bank
             i0 = lay.valve_states.start
@@ -604,6 +684,41 @@ class SWCFEnv(gym.Env, EzPickle):
                         obs[idx] += f.noise_std * self.np_random.standard_normal(idx.size)
         return obs
 
+    def _profile_points_xy(
+        self, bx: float, by: float, c: float, sn: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """World x, y (m) of the profile points, then of the base origin ``(bx, by)``:
+        ``x0 + offs·cos(yaw)``, ``y0 + offs·sin(yaw)`` from ``(x0, y0)`` at
+        ``profile_start`` (written into buffers made once)."""
+        offs = self._profile_offsets()
+        xs, ys = self._xy_buf
+        n = offs.shape[0]
+        np.multiply(offs, c, out=xs[:n])
+        xs[:n] += bx + self.profile_start * c
+        xs[n] = bx
+        np.multiply(offs, sn, out=ys[:n])
+        ys[:n] += by + self.profile_start * sn
+        ys[n] = by
+        return xs, ys
+
+    def _terrain_heights(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """``self._terrain.heights(xs, ys)`` (m); for the step terrain the same
+        comparisons (:meth:`StepTerrain.heights`) into buffers made once."""
+        t = self._step_terrain
+        if t is None:
+            return self._terrain.heights(xs, ys)
+        on, tmp_b, tmp_f, out = self._step_buf
+        fx = t.face_x
+        np.greater_equal(xs, fx, out=on)
+        np.less_equal(xs, fx + t.top_length, out=tmp_b)
+        on &= tmp_b
+        np.abs(ys, out=tmp_f)
+        np.less_equal(tmp_f, 0.5 * t.width, out=tmp_b)
+        on &= tmp_b
+        # where(on, obstacle_height, 0.0): True·h = h, False·h = 0.0 (h ≥ 0)
+        np.multiply(on, t.obstacle_height, out=out)
+        return out
+
     def _profile_offsets(self) -> np.ndarray:
         """Distances (m) of the profile points from the first one (cached)."""
         offs = getattr(self, "_profile_d", None)
@@ -611,19 +726,28 @@ class SWCFEnv(gym.Env, EzPickle):
             offs = np.arange(self.profile_points, dtype=float) * self.profile_spacing
             self._profile_d = offs
             self._vel6 = np.zeros(6)
+            n = offs.shape[0] + 1
+            self._xy_buf = (np.empty(n), np.empty(n))
+            self._step_buf = (np.empty(n, bool), np.empty(n, bool), np.empty(n), np.empty(n))
         return offs
 
     def _get_info(
-        self, forces: np.ndarray, terms: dict[str, float], *, failure: str | None, clipped: int
+        self,
+        forces: np.ndarray,
+        terms: dict[str, float],
+        *,
+        failure: str | None,
+        clipped: int,
+        rpy: tuple[float, float, float] | None = None,
     ) -> dict[str, Any]:
         p = self.physics
         info: dict[str, Any] = {
             "cylinder_length_m": p.cylinder_lengths(),
             "joint_angle_rad": p.leg_angles(),
             "com_position_m": p.com_position(),
-            "frame_rpy_rad": p.frame_rpy(),
-            "wheel_normal_force_n": np.asarray(forces, dtype=float),
-            "x_position": float(p.base_position()[0]),
+            "frame_rpy_rad": p.frame_rpy() if rpy is None else np.array(rpy),
+            "wheel_normal_force_n": np.array(forces, dtype=float),
+            "x_position": float(p._v_base[0]),
             "is_success": bool(self._success),
             "action_clipped": clipped,
             "failure": failure,
@@ -672,10 +796,11 @@ class SWCFEnv(gym.Env, EzPickle):
 
     def _at_time_limit(self) -> bool:
         """True on the step the registered time limit truncates (or at 11 s unwrapped)."""
-        limit = self.spec.max_episode_steps if self.spec is not None else None
+        limit = self._limit_steps
         if limit:
             return self._elapsed_steps >= limit
-        return self._elapsed_steps * self.dt >= ASSUMPTIONS.episode_duration - 0.5 * self.dt
+        dt = self._step_dt
+        return self._elapsed_steps * dt >= ASSUMPTIONS.episode_duration - 0.5 * dt
 
     def episode_metrics(self) -> dict[str, object]:
         """The paper's metrics of the episode so far (also in ``info`` at the end)."""
@@ -684,7 +809,7 @@ class SWCFEnv(gym.Env, EzPickle):
         return self._recorder.metrics()
 
     # ------------------------------------------------------------------ task logic
-    def _failure(self, rpy: np.ndarray) -> str | None:
+    def _failure(self, rpy: tuple[float, float, float]) -> str | None:
         if abs(rpy[0]) > self.tip_over_angle or abs(rpy[1]) > self.tip_over_angle:
             return "tip_over"
         if self.physics.handles.body_terrain_contact(self.model, self.data):
@@ -692,24 +817,35 @@ class SWCFEnv(gym.Env, EzPickle):
         return None
 
     def _wheel_positions(self) -> np.ndarray:
-        return self.data.site_xpos[np.asarray(self.physics.handles.wheel_site_ids)]
+        return self.data.site_xpos[self._wheel_site_ids]
 
-    def _is_success(self, rpy: np.ndarray) -> bool:
-        upright = abs(rpy[0]) < math.radians(10) and abs(rpy[1]) < math.radians(10)
+    def _is_success(self, rpy: tuple[float, float, float]) -> bool:
+        upright = abs(rpy[0]) < _TEN_DEG and abs(rpy[1]) < _TEN_DEG
         if not upright:
             return False
         w = self._wheel_positions()
-        if float(w[:, 0].min()) < self._terrain.goal_x:  # all_on_top's first test, cheaply
+        if float(w[:, 0].min()) < self._goal_x:  # all_on_top's first test, cheaply
             return False
         return bool(self._terrain.all_on_top(w, ASSUMPTIONS.wheel_radius))
 
     def _touching_obstacle(self) -> bool:
-        return bool(self._terrain.any_touching(self._wheel_positions(), ASSUMPTIONS.wheel_radius))
+        w = self._wheel_positions()
+        t = self._step_terrain
+        # any_touching samples x up to wheel x + (radius + tol); the step's terrain is
+        # flat (height 0) before its face, so all wheels short of it touch nothing
+        if t is not None and float(w[:, 0].max()) + _TOUCH_REACH < t.face_x:
+            return False
+        return bool(self._terrain.any_touching(w, ASSUMPTIONS.wheel_radius))
 
     def _end_stops(self) -> int:
-        x = self.physics.cylinder_lengths()
-        p = self.physics
-        return int(np.count_nonzero((x < p.stroke_min + 1e-3) | (x > p.stroke_max - 1e-3)))
+        """Number of cylinders within 1 mm of a stroke end."""
+        n = 0
+        for x, lo, hi in zip(
+            self.physics.cylinder_lengths_list(), self._end_lo, self._end_hi, strict=True
+        ):
+            if x < lo or x > hi:
+                n += 1
+        return n
 
     def _recover_from_divergence(self) -> None:
         """Leave a finite state behind after divergence (the episode terminates)."""

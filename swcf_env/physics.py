@@ -119,6 +119,12 @@ class ChassisPhysics:
         self._touch_sl = _as_slice(self._touch)
         self._drive_sl = _as_slice(self._drive_act)
         self._leg_list: list[int] = [int(i) for i in self._leg_qpos]
+        # views of MjData made once (its buffers live as long as the MjData)
+        d = self.data
+        self._v_frame_xmat = d.xmat[h.frame_body_id]
+        self._v_com = d.subtree_com[h.frame_body_id]
+        self._v_base = d.site_xpos[h.base_site_id]
+        self._v_ten_len = d.ten_length[self._ten_sl] if self._ten_sl is not None else None
         W = mujoco.mjtWarning
         self._bad_warnings = tuple(
             (int(w), name)
@@ -137,6 +143,7 @@ class ChassisPhysics:
         to replay the same controls with plain ``mj_step`` (benchmarks/run.py)."""
         self._kbank: CylinderBank | None = None
         self._kforce = np.zeros(6)
+        self._kviews: tuple | None = None
 
     def rebuild_bank(self, hydraulics: HydraulicParams, assumptions: Assumptions) -> None:
         """Replace the hydraulic bank (e.g. for randomised supply pressure or βe)."""
@@ -268,7 +275,15 @@ class ChassisPhysics:
 
     def cylinder_lengths(self) -> np.ndarray:
         """Six cylinder lengths (m), cylinder order."""
+        if self._v_ten_len is not None:
+            return self._v_ten_len.copy()
         return self.data.ten_length[self._ten].copy()
+
+    def cylinder_lengths_list(self) -> list[float]:
+        """:meth:`cylinder_lengths` as a list of floats."""
+        if self._v_ten_len is not None:
+            return self._v_ten_len.tolist()
+        return self.data.ten_length[self._ten].tolist()
 
     def cylinder_velocities(self) -> np.ndarray:
         """Six cylinder extension rates (m/s)."""
@@ -294,19 +309,27 @@ class ChassisPhysics:
 
     def frame_rpy(self) -> np.ndarray:
         """Frame roll, pitch, yaw (rad), ZYX convention, MuJoCo axes."""
-        r = self.data.xmat[self.handles.frame_body_id].reshape(3, 3)
-        roll = math.atan2(r[2, 1], r[2, 2])
-        pitch = math.asin(max(-1.0, min(1.0, -r[2, 0])))
-        yaw = math.atan2(r[1, 0], r[0, 0])
-        return np.array([roll, pitch, yaw])
+        return np.array(self.frame_rpy_floats())
+
+    def frame_rpy_floats(self) -> tuple[float, float, float]:
+        """:meth:`frame_rpy` as three floats (roll, pitch, yaw), rad."""
+        r = self._v_frame_xmat.tolist()  # the 3 × 3 rotation, row-major
+        roll = math.atan2(r[7], r[8])
+        pitch = math.asin(max(-1.0, min(1.0, -r[6])))
+        yaw = math.atan2(r[3], r[0])
+        return roll, pitch, yaw
 
     def base_position(self) -> np.ndarray:
         """World position of the paper's base origin (m)."""
-        return self.data.site_xpos[self.handles.base_site_id].copy()
+        return self._v_base.copy()
 
     def com_position(self) -> np.ndarray:
         """Whole-chassis centre of mass (m), world frame."""
-        return self.data.subtree_com[self.handles.frame_body_id].copy()
+        return self._v_com.copy()
+
+    def com_height(self) -> float:
+        """World z of the whole-chassis centre of mass, m."""
+        return float(self._v_com[2])
 
     def lengths_to_angles(self, length_m: np.ndarray) -> np.ndarray:
         """Leg angles (rad) of six cylinder lengths (m, cylinder order), each length clipped
@@ -343,8 +366,12 @@ class ChassisPhysics:
         if self.ctrl_log is not None:
             b = "reference"
         if b == "numba":
-            self._advance_numba(n, mode)
-        elif b == "python":
+            # the kernel returns the sum of qpos, qvel and the pressures, NaN on a bad
+            # MuJoCo warning: finite means check_finite would pass
+            if not math.isfinite(self._advance_numba(n, mode)):
+                self.check_finite()
+            return
+        if b == "python":
             self._advance_fast(n, mode)
         else:
             self._advance_reference(n, mode)
@@ -448,29 +475,50 @@ class ChassisPhysics:
             bank.set_force(force)
             np.multiply(fsum, 1.0 / n, out=self._force_mean)
 
-    def _advance_numba(self, n: int, mode: str) -> None:
+    def _advance_numba(self, n: int, mode: str) -> float:
         """:meth:`_advance_fast` compiled by numba (:func:`_fused_substeps`): one call per
-        control step runs all ``n`` substeps, ``mj_step`` included."""
+        control step runs all ``n`` substeps, ``mj_step`` included.  Returns the kernel's
+        health sum (finite: the state is finite and MuJoCo raised no bad warning)."""
         kernel, fptr = fused_kernel()  # type: ignore[misc]
-        m, d, bank = self.model, self.data, self.bank
-        d.ctrl[self._drive_act] = self.wheel_speed_cmd
+        bank = self.bank
+        kv = self._kviews
+        if kv is None:
+            kv = self._kviews = self._kernel_views()
+        drive, qpos, qvel, tvel, ctrl, touch, warn, maddr, daddr = kv
+        if drive is None:  # the drive actuators are not one contiguous block
+            self.data.ctrl[self._drive_act] = self.wheel_speed_cmd
+        else:
+            drive[:] = self.wheel_speed_cmd
         if bank is not self._kbank:
             self._kbank = bank
             self._ksc, self._kper = bank.kernel_constants()
         state = bank.state_array()
-        fsum = self._force_sum
-        fsum[:] = 0.0
         force = self._kforce
-        kernel(
-            fptr, m._address, d._address, int(n), mode == "stroke",
-            d.qpos, self._leg_qpos, self.target_angle, self._gain, float(self.voltage_limit),
-            self.voltage, d.ten_velocity[self._ten_sl], d.ctrl[self._act_sl],
-            d.sensordata[self._touch_sl], fsum, state, self._kper, self._ksc, force,
+        health = kernel(
+            fptr, maddr, daddr, int(n), mode == "stroke",
+            qpos, self._leg_qpos, self.target_angle, self._gain, float(self.voltage_limit),
+            self.voltage, tvel, ctrl, touch, self._force_sum, state, self._kper, self._ksc,
+            force, qvel, warn, self._force_mean,
         )  # fmt: skip
         bank.load_state_array(state)
         if n:
-            bank.set_force(force.tolist())
-            np.multiply(fsum, 1.0 / n, out=self._force_mean)
+            bank.set_force(force)
+        return health
+
+    def _kernel_views(self) -> tuple:
+        """Views of this physics' MjData the kernel reads and writes (made once: the
+        buffers live as long as the MjData) and the model/data addresses."""
+        d = self.data
+        drive = d.ctrl[self._drive_sl] if self._drive_sl is not None else None
+        warn_ids = [idx for idx, _ in self._bad_warnings]
+        lo, hi = min(warn_ids), max(warn_ids) + 1
+        if hi - lo != len(warn_ids):  # pragma: no cover - MuJoCo's enum has them adjacent
+            raise RuntimeError("bad-warning indices are not contiguous")
+        return (
+            drive, d.qpos, d.qvel, d.ten_velocity[self._ten_sl], d.ctrl[self._act_sl],
+            d.sensordata[self._touch_sl], d.warning.number[lo:hi], self.model._address,
+            d._address,
+        )  # fmt: skip
 
 
 def _fused_substeps(
@@ -493,14 +541,22 @@ def _fused_substeps(
     per: np.ndarray,
     sc: np.ndarray,
     force: np.ndarray,
-) -> None:  # pragma: no cover - compiled by numba (fused_kernel), never run as Python
+    qvel: np.ndarray,
+    warn: np.ndarray,
+    fmean: np.ndarray,
+) -> float:  # pragma: no cover - compiled by numba (fused_kernel), never run as Python
     """``n`` substeps of servo + bank + ``mj_step`` + touch sum, for numba.
 
     Line by line the float operations of :meth:`ChassisPhysics._advance_reference` and
     :meth:`CylinderBank.advance_lists` (same order, no fast-math), on the bank's state
     array ``st`` (4, 6) and constants ``per``/``sc`` (:meth:`CylinderBank.kernel_constants`);
-    ``qpos``, ``tvel``, ``ctrl``, ``touch`` are views of the MjData at ``dptr``.
+    ``qpos``, ``qvel``, ``tvel``, ``ctrl``, ``touch`` and ``warn`` (MuJoCo's counts of the
+    bad warnings) are views of the MjData at ``dptr``.  Zeroes ``fsum`` first, writes the
+    substep mean of the touch sensors to ``fmean`` (``n > 0``) and returns the health
+    sum: qpos + qvel + pressures summed, NaN if a bad warning was counted.
     """
+    for k in range(fsum.shape[0]):
+        fsum[k] = 0.0
     a00, a10, a11, a12 = sc[0], sc[1], sc[2], sc[3]
     a20, a21, a22 = sc[4], sc[5], sc[6]
     b0, b1, b2 = sc[7], sc[8], sc[9]
@@ -571,6 +627,20 @@ def _fused_substeps(
         _call_mj_step(fptr, mptr, dptr)
         for k in range(touch.shape[0]):
             fsum[k] += touch[k]
+    if n > 0:
+        for k in range(fsum.shape[0]):
+            fmean[k] = fsum[k] * (1.0 / n)
+    health = 0.0
+    for j in range(qpos.shape[0]):
+        health += qpos[j]
+    for j in range(qvel.shape[0]):
+        health += qvel[j]
+    for k in range(ncyl):
+        health += st[3, k]
+    for j in range(warn.shape[0]):
+        if warn[j] > 0:
+            health = math.nan
+    return health
 
 
 def _call_mj_step(fptr: int, mptr: int, dptr: int) -> None:  # pragma: no cover

@@ -66,13 +66,25 @@ def reward_terms(
     newly_successful: bool,
     tipped: bool,
 ) -> dict[str, float]:
-    """The signed reward terms of one step; their sum is the reward."""
+    """The signed reward terms of one step; their sum is the reward.
+
+    ``valve_command`` is a sequence of normalised commands (six in the env)."""
+    n = len(valve_command)
+    if 0 < n < 8:
+        # np.mean(np.square(c)) of fewer than 8 entries: numpy sums them in order from 0
+        # (its pairwise sum starts above 8), so this is the same float, without numpy
+        sq = 0.0
+        for c in valve_command:
+            sq += c * c
+        mean_sq = float(sq / n)
+    else:
+        mean_sq = float(np.mean(np.square(valve_command)))
     return {
         "reward_forward": weights.forward_reward_weight * forward_velocity,
         "reward_success": weights.success_reward if newly_successful else 0.0,
         "reward_com": -weights.com_cost_weight * com_vertical_velocity**2,
         "reward_tilt": -weights.tilt_cost_weight * (roll * roll + pitch * pitch),
-        "reward_effort": -weights.effort_cost_weight * float(np.mean(np.square(valve_command))),
+        "reward_effort": -weights.effort_cost_weight * mean_sq,
         "reward_end_stop": -weights.end_stop_cost_weight * end_stops,
         "reward_tip_over": -weights.tip_over_cost if tipped else 0.0,
     }

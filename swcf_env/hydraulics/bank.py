@@ -400,7 +400,7 @@ class CylinderBank:
             force[k] = p * ap[k] - fc * r
         return force
 
-    def set_force(self, force_n: list[float]) -> None:
+    def set_force(self, force_n: Sequence[float] | np.ndarray) -> None:
         """Store ``force_n`` (N) as the forces of the last step (:attr:`force_n`); used by
         callers of :meth:`advance_lists`."""
         self._force[:] = force_n

@@ -1,0 +1,227 @@
+"""The env's per-step fast paths give exactly what the plain expressions give.
+
+``SWCFEnv.step`` computes its pieces with plain floats, views of MjData made once and
+buffers (see swcf_env/env.py).  Each test rebuilds one piece from the public helpers
+(terrain heights, ``any_touching``, the numpy expressions the code comments name) and
+asserts bitwise equality, on random states and on the edge cases of the shortcut.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+import swcf_env  # noqa: F401  (registers the envs)
+from swcf_env.env import CONTACT_THRESHOLD_N, ActionBox
+from swcf_env.params import ASSUMPTIONS
+from swcf_env.task import RewardWeights, reward_terms
+
+
+@pytest.fixture(scope="module")
+def env() -> gym.Env:
+    e = gym.make("SWCF-v0")
+    yield e
+    e.close()
+
+
+def _reference_obs(u) -> np.ndarray:  # noqa: ANN001 - the unwrapped SWCFEnv
+    """The observation written plainly: public physics helpers, ``Terrain.heights``."""
+    p, d = u.physics, u.data
+    roll, pitch, yaw = p.frame_rpy()
+    base = p.base_position()
+    c, sn = math.cos(yaw), math.sin(yaw)
+    offs = np.arange(u.profile_points, dtype=float) * u.profile_spacing
+    x0, y0 = base[0] + u.profile_start * c, base[1] + u.profile_start * sn
+    prof = u._terrain.heights(x0 + offs * c, y0 + offs * sn)
+    ground = float(u._terrain.heights(base[0], base[1]))
+    vel = np.zeros(6)
+    mujoco.mj_objectVelocity(u.model, d, mujoco.mjtObj.mjOBJ_SITE, p.handles.base_site_id, vel, 0)
+    forces = p.wheel_normal_forces()
+    adr = p.handles.root_dof_adr
+    parts = [
+        p.cylinder_lengths(), p.cylinder_velocities(), p.leg_angles(), [roll, pitch],
+        d.qvel[adr + 3 : adr + 5], [base[2] - ground, vel[3] * c + vel[4] * sn],
+        (forces > CONTACT_THRESHOLD_N).astype(float), forces, prof - ground,
+    ]  # fmt: skip
+    lay = u.observation_layout
+    if lay.valve_states is not None:
+        a = p.assumptions
+        parts += [p.bank.spool_m / a.spool_limit, p.bank.current_a / a.current_limit]
+    if lay.pressures is not None:
+        parts.append(p.bank.pressure_pa)
+    return np.concatenate([np.asarray(x, dtype=float) for x in parts])
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{}, {"action_mode": "valve", "privileged": True}, {"terrain": "forest"}],
+    ids=["stroke", "valve-privileged", "forest"],
+)
+def test_observation_is_the_plain_computation(kwargs: dict) -> None:
+    """Over a random-action episode, obs == the observation built plainly, bit for bit."""
+    env_id = "SWCF-Forest-v0" if kwargs.pop("terrain", None) == "forest" else "SWCF-v0"
+    e = gym.make(env_id, **kwargs)
+    u = e.unwrapped
+    obs, _ = e.reset(seed=1)
+    np.testing.assert_array_equal(obs, _reference_obs(u))
+    e.action_space.seed(1)
+    for _ in range(150):
+        obs, _, term, trunc, info = e.step(e.action_space.sample())
+        np.testing.assert_array_equal(obs, _reference_obs(u))
+        np.testing.assert_array_equal(info["frame_rpy_rad"], u.physics.frame_rpy())
+        np.testing.assert_array_equal(info["wheel_normal_force_n"], u.physics.wheel_normal_forces())
+        if term or trunc:
+            obs, _ = e.reset()
+    e.close()
+
+
+def test_step_terrain_heights_fast_path_equals_terrain_heights(env: gym.Env) -> None:
+    """The buffered step-terrain heights equal StepTerrain.heights, also exactly on the
+    face, the far end and the lateral edges."""
+    u = env.unwrapped
+    u.reset(seed=0)
+    t = u._terrain
+    rng = np.random.default_rng(0)
+    n = u.profile_points + 1
+    edges_x = [t.face_x, t.face_x + t.top_length, np.nextafter(t.face_x, -np.inf)]
+    edges_y = [0.5 * t.width, -0.5 * t.width, np.nextafter(0.5 * t.width, np.inf)]
+    for k in range(200):
+        xs = rng.uniform(t.face_x - 3.0, t.face_x + t.top_length + 1.0, n)
+        ys = rng.uniform(-0.6 * t.width, 0.6 * t.width, n)
+        xs[: len(edges_x)] = edges_x
+        ys[len(edges_x) : len(edges_x) + len(edges_y)] = edges_y
+        if k % 2:
+            ys[:3] = 0.0
+        got = u._terrain_heights(xs, ys).copy()
+        np.testing.assert_array_equal(got, t.heights(xs, ys))
+
+
+def test_touching_prefilter_agrees_with_any_touching(env: gym.Env) -> None:
+    """Wheels short of the step face: the shortcut says False exactly when
+    Terrain.any_touching does; near and past the face it defers to it."""
+    u = env.unwrapped
+    u.reset(seed=0)
+    t = u._terrain
+    r = ASSUMPTIONS.wheel_radius
+    rng = np.random.default_rng(1)
+    d = u.data
+    ids = u._wheel_site_ids
+    saved = d.site_xpos.copy()
+    seen = set()
+    try:
+        for _ in range(400):
+            w = saved[ids].copy()
+            w[:, 0] = t.face_x - r - 0.01 + rng.uniform(-0.05, 0.05, 6)
+            w[:, 2] = rng.uniform(0.0, t.obstacle_height + r + 0.02, 6)
+            d.site_xpos[ids] = w
+            want = t.any_touching(w, r)
+            assert u._touching_obstacle() == want
+            seen.add(want)
+    finally:
+        d.site_xpos[:] = saved
+    assert seen == {True, False}  # both branches exercised
+
+
+@pytest.mark.parametrize(
+    "action",
+    [
+        np.zeros(6, np.float32),
+        np.array([0.5, -1.0, 1.0, 0.0, -0.25, 0.75]),
+        np.array([0.5, 1.5, 0.2, -3.0, 0.0, 0.0], np.float32),
+        np.array([1.0, -1.0, 1.0, -1.0, 1.0, np.nextafter(1.0, 2.0)]),
+        np.float16([0.1, 0.2, 0.3, 0.4, 0.5, 0.6]),
+        [0.1, 0.2, 0.3, 0.4, 0.5, 0.6],
+        np.arange(6),
+    ],
+)
+def test_validate_fast_path_equals_checked_path(env: gym.Env, action) -> None:  # noqa: ANN001
+    """Same array (a new float64 one) and clip count as the fully checked validation."""
+    u = env.unwrapped
+    got, n_got = u._validate_action(action)
+    want, n_want = u._validate_action_checked(action)
+    assert got.dtype == np.float64 and got is not action
+    np.testing.assert_array_equal(got, want)
+    assert n_got == n_want
+
+
+@pytest.mark.parametrize("pos", range(6))
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_validate_fast_path_rejects_non_finite_anywhere(env: gym.Env, pos: int, bad) -> None:  # noqa: ANN001
+    """NaN hides from min/max; the fast path must still hand it to the checked path."""
+    a = np.array([0.5, 0.1, 0.2, -0.3, 0.4, 0.0])
+    a[pos] = bad
+    with pytest.raises(ValueError, match="finite"):
+        env.unwrapped._validate_action(a)
+
+
+def test_stroke_action_equals_array_expressions(env: gym.Env) -> None:
+    """The float loop of _apply_action gives the targets and servo commands of the numpy
+    expressions it replaces."""
+    u = env.unwrapped
+    u.reset(seed=2)
+    p = u.physics
+    rng = np.random.default_rng(2)
+    lo, hi, mid = p.stroke_min, p.stroke_max, u._reset_lengths
+    for _ in range(100):
+        a = rng.uniform(-1.0, 1.0, 6)
+        a[rng.integers(0, 6)] = rng.choice([-1.0, 0.0, -0.0, 1.0])
+        u._apply_action(a)
+        target = np.where(a >= 0, mid + a * (hi - mid), mid + a * (mid - lo))
+        want_angle = p.lengths_to_angles(target)
+        np.testing.assert_array_equal(p.target_angle, want_angle)
+        err = (want_angle - p.leg_angles()) * p.ke * p.direction
+        np.testing.assert_array_equal(
+            np.array(u._last_command), np.clip(err / p.voltage_limit, -1.0, 1.0)
+        )
+        p.advance(5, "stroke")
+
+
+def test_effort_term_equals_numpy_mean_of_squares() -> None:
+    """The float sum in reward_terms is np.mean(np.square(c)) bit for bit (six entries),
+    and the numpy expression for longer commands."""
+    w = RewardWeights()
+    rng = np.random.default_rng(3)
+    for n in (1, 6, 7, 8, 13):
+        for _ in range(2000 if n == 6 else 100):
+            c = rng.uniform(-1, 1, n) * rng.uniform(0, 1, n) ** 3
+            terms = reward_terms(
+                w, forward_velocity=0.0, com_vertical_velocity=0.0, roll=0.0, pitch=0.0,
+                valve_command=c.tolist(), end_stops=0, newly_successful=False, tipped=False,
+            )  # fmt: skip
+            assert terms["reward_effort"] == -w.effort_cost_weight * float(np.mean(np.square(c)))
+
+
+def test_end_stops_count_equals_array_expression(env: gym.Env) -> None:
+    u = env.unwrapped
+    u.reset(seed=0)
+    p = u.physics
+    d = u.data
+    saved = d.ten_length.copy()
+    rng = np.random.default_rng(4)
+    try:
+        for _ in range(50):
+            x = rng.uniform(p.stroke_min - 0.002, p.stroke_max + 0.002)
+            x[rng.integers(0, 6)] = (p.stroke_min + 1e-3)[0]
+            d.ten_length[p._ten] = x
+            want = int(np.count_nonzero((x < p.stroke_min + 1e-3) | (x > p.stroke_max - 1e-3)))
+            assert u._end_stops() == want
+    finally:
+        d.ten_length[:] = saved
+
+
+def test_action_box_samples_what_box_samples() -> None:
+    """ActionBox.sample draws Box.sample's numbers from the same seed; it is a Box."""
+    for n in (6, 8):
+        fast, ref = ActionBox((n,)), spaces.Box(-1.0, 1.0, (n,), np.float32)
+        assert isinstance(fast, spaces.Box) and fast == ref
+        fast.seed(7)
+        ref.seed(7)
+        for _ in range(500):
+            a, b = fast.sample(), ref.sample()
+            assert a.dtype == b.dtype == np.float32
+            np.testing.assert_array_equal(a, b)
