@@ -151,7 +151,7 @@ def timeline_table(trace: EpisodeTrace) -> str:
     rows = [
         ("front wheels start", "front_lift", p["timeline_front_s"]),
         ("middle wheels start", "middle_lift", p["timeline_middle_s"]),
-        ("rear wheels start", "rear_lift", p["timeline_rear_s"]),
+        ("rear wheels start", "rear_climb", p["timeline_rear_s"]),
         ("crossing done", "rear_on", p["timeline_done_s"]),
     ]
     lines = [f"{'stage':22s} {'paper (s)':>10s} {'ours (s)':>10s}"]

@@ -25,7 +25,13 @@ Crossing sequence (stage switching from observed wheel/terrain positions, not a 
    (DF, with AC) rotates the herringbone about the front wheels to lift the middle
    wheels, the rear legs extend to raise the frame's rear.
 5. ``middle_on`` — middle wheel centres past the edge: herringbone level on the step.
-6. ``rear_lift`` — the rear wheels near the face: the rear legs (KL) lift them.
+6. ``rear_climb`` — the rear wheels near the face: the rear legs (KL) stay fully
+   extended, holding the frame's rear up (less pitch), while the rear wheels climb the
+   face on traction.  The paper lifts them clear with KL; in our model the front and
+   middle wheels cannot carry the chassis alone (its CoM cannot lie ahead of the middle
+   wheels in every stage, see ``Assumptions.chassis_com_x``), so a lifted rear wheel
+   tips the frame backwards: KL raising a loaded wheel pitches the frame nose-up past
+   the 35° tip-over limit at 411.1 mm.
 7. ``rear_on`` / ``done`` — past the edge: back to the travel posture.
 """
 
@@ -48,7 +54,7 @@ STAGES = (
     "front_on",
     "middle_lift",
     "middle_on",
-    "rear_lift",
+    "rear_climb",
     "rear_on",
 )
 
@@ -67,7 +73,7 @@ class SequenceConfig:
     """Rate at which the reference cylinder lengths move to a new stage's targets
     ("the hydraulic cylinders AC and DF moving at the same speed", §4.2)."""
     rear_lead_m: float = 0.10
-    """``lead_m`` for the rear wheels (lifting them later keeps the frame's pitch down)."""
+    """``lead_m`` for the rear wheels (the ``rear_climb`` stage starts this far from the face)."""
     past_m: float = 0.12
     """A wheel counts as over the step when its centre is this far past the edge."""
     edge_threshold_m: float = 0.05
@@ -170,12 +176,9 @@ class CrossingSequence:
             lo, hi = kin.angle_limits("AC")
             t1 = lo + self.cfg.middle_lift_theta1_fraction * (hi - lo)
             t3, t9 = kin.angle_limits("DF")[0], t9_low
-        elif stage == "middle_on":
+        else:  # middle_on, rear_climb: herringbone back to travel, rear legs extended
             t1, t3, _ = kin.herringbone_angles(d0, d0)
             t9 = t9_low
-        else:  # rear_lift
-            t1, t3, _ = kin.herringbone_angles(d0, d0)
-            t9 = kin.rear_ik(min(h + c, kin.rear_max_crossing_height()[1]))
         out = np.array([t1, t1, t3, t3, t9, t9])
         self._cache[key] = out
         return out

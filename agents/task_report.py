@@ -102,7 +102,7 @@ def rows_from_traces(pid: EpisodeTrace, conv: EpisodeTrace, pid_411: EpisodeTrac
     for label, stage, key in (
         ("front wheels start crossing", "front_lift", "timeline_front_s"),
         ("middle wheels start crossing", "middle_lift", "timeline_middle_s"),
-        ("rear wheels start crossing", "rear_lift", "timeline_rear_s"),
+        ("rear wheels start crossing", "rear_climb", "timeline_rear_s"),
         ("crossing done", "rear_on", "timeline_done_s"),
     ):
         start = pid.stage_start_s.get(stage, math.nan)

@@ -189,14 +189,19 @@ class Assumptions:
     the frame is *derived* (see ``chassis_com_x``), not assumed."""
     payload_size: tuple[float, float, float] = (0.6, 0.28, 0.25)
     """Payload box full size (length, width, height), m."""
-    chassis_com_x: float = -0.55
+    chassis_com_x: float = -0.33
     """Where the whole chassis's centre of mass sits in the initial pose, m along x from
     the base origin (the front articulations). The payload is placed to put it there.
-    Reason: the first crossing stage stands the chassis on the middle and rear wheels
-    (front wheels lifted), so the CoM must lie between them (middle wheels at −0.37 m,
-    rear at −1.33 m) with margin; nearer the middle wheels keeps the rear wheels light
-    for their own lift. It cannot also lie ahead of the middle wheels, so the rear
-    stage is not statically stable: the rear wheels climb the step face under load."""
+    Reason: 4 cm ahead of the middle axle (middle wheels at −0.371 m in the travel pose,
+    midway between front and rear), the balance of a six-wheeler with its engine and tank
+    over the middle axle.  Stage 1 stands on the middle and rear wheels: lifting the
+    front wheels swings the middle wheels forward (to about −0.1 m), so the CoM is
+    behind them; in the rear stage the middle wheels are back near −0.34 … −0.40 m, just
+    behind the CoM, so the rear wheels carry little load while they climb the step
+    face.  Chosen by sweeping it for the PID crossing the 411.1 mm step (5 seeds, reset
+    noise 0.01 rad; 300 mm crossed at every value): −0.55 m (our first choice) 0 of 5,
+    −0.45 0/5, −0.40 0/5, −0.37 2/5, −0.35 5/5, −0.33 5/5, −0.30 5/5 (larger pitch
+    swing); 0.04 m from the edge of the working range."""
     front_leg_mass: float = 40.0
     """Front-wheel leg, kg (each)."""
     herringbone_mass: float = 50.0

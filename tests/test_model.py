@@ -300,10 +300,11 @@ def test_render_side_view(tmp_path):
     assert cli_run(ns) == 0 and (tmp_path / "x.png").stat().st_size > 0
 
 
-def test_chassis_com_sits_where_assumed_behind_the_middle_wheels(flat):
-    """The payload placement puts the CoM at ``chassis_com_x``; that point lies between
-    the middle and rear wheels in the travel pose and while the front wheels are lifted
-    (stage 1 stands on the middle and rear wheels)."""
+def test_chassis_com_sits_where_assumed_near_the_middle_axle(flat):
+    """The payload placement puts the CoM at ``chassis_com_x``: just ahead of the middle
+    wheels in the travel pose, behind them once the herringbone has lifted the front
+    wheels 0.35 m (stage 1 stands on the middle and rear wheels), and ahead of the
+    rearmost reach of the middle wheels (what ``Assumptions.chassis_com_x`` says)."""
     from swcf_env import kinematics as kin
 
     m, _ = flat
@@ -313,8 +314,16 @@ def test_chassis_com_sits_where_assumed_behind_the_middle_wheels(flat):
     com_x = d.subtree_com[fid][0] - d.site_xpos[m.site("base").id][0]
     assert com_x == pytest.approx(A.chassis_com_x, abs=1e-6)
     depth = kin.initial_depth()
-    for front_depth in (depth, depth - 0.35):  # travel pose, front wheels up 0.35 m
-        t1, t3, _ = kin.herringbone_angles(front_depth, depth)
-        x_middle = kin.middle_wheel_center(t1, t3)[0]
-        x_rear = kin.rear_wheel_center(kin.initial_pose().theta9)[0]
-        assert x_rear + 0.3 < com_x < x_middle - 0.1
+    pose = kin.initial_pose()
+    x_travel = kin.middle_wheel_center(pose.theta1, pose.theta3)[0]
+    assert x_travel < com_x < x_travel + 0.05
+    t1, t3, _ = kin.herringbone_angles(depth - 0.35, depth)
+    assert com_x < kin.middle_wheel_center(t1, t3)[0] - 0.1
+    lo1, hi1 = kin.angle_limits("AC")
+    lo3, hi3 = kin.angle_limits("DF")
+    rearmost = min(
+        kin.middle_wheel_center(a, b)[0]
+        for a in np.linspace(lo1, hi1, 9)
+        for b in np.linspace(lo3, hi3, 9)
+    )
+    assert rearmost < com_x

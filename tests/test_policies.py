@@ -119,8 +119,9 @@ def test_stage_switching_follows_the_terrain_not_the_clock() -> None:
     assert starts[1] - starts[0] == pytest.approx(1.0 / speed, rel=0.15)
 
 
-def test_legs_held_climb_300mm_but_not_411mm() -> None:
-    """The README's claim: with 0.8 m tyres traction alone climbs 300 mm; 411.1 mm not."""
+def test_legs_held_cross_neither_step() -> None:
+    """Without the crossing sequence (legs held, zero stroke action) the chassis climbs
+    neither the 300 mm nor the 411.1 mm step: the sequence is what crosses."""
     from agents.policies import HoldPolicy
 
     results = {}
@@ -129,7 +130,25 @@ def test_legs_held_climb_300mm_but_not_411mm() -> None:
         info, _ = _episode_any(env, HoldPolicy(env), 0)
         results[height] = info["episode_metrics"]["success"]
         env.close()
-    assert results == {0.30: True, 0.4111: False}
+    assert results == {0.30: False, 0.4111: False}
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_pid_crosses_the_411mm_maximum_step(seed: int) -> None:
+    """The paper's maximum crossing height, 411.1 mm, with reset noise on the legs."""
+    env = _env(PIDPolicy, 0.4111, reset_noise_scale=0.01)
+    info, stages = _episode(env, PIDPolicy(env), seed)
+    env.close()
+    metrics = info["episode_metrics"]
+    assert metrics["success"] and info["failure"] is None, metrics
+    assert stages[-1] == STAGES[-1]  # no tip-over (failure None) and the sequence finished
+
+
+def test_conventional_crosses_the_411mm_maximum_step() -> None:
+    env = _env(ConventionalPolicy, 0.4111)
+    info, _ = _episode(env, ConventionalPolicy(env), 0)
+    env.close()
+    assert info["episode_metrics"]["success"], info["episode_metrics"]
 
 
 def _episode_any(env: gym.Env, policy, seed: int) -> tuple[dict, int]:

@@ -62,7 +62,7 @@ def test_task_rows_report_the_crossing() -> None:
     assert rows["task.pid_300.success"].ours == 1.0
     assert rows["task.conventional_300.success"].ours == 1.0
     # the timeline is ordered as the paper's stages are
-    t = [rows[f"task.timeline.{s}_s"].ours for s in ("front_lift", "middle_lift", "rear_lift")]
+    t = [rows[f"task.timeline.{s}_s"].ours for s in ("front_lift", "middle_lift", "rear_climb")]
     assert t == sorted(t)
 
 
