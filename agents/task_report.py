@@ -38,7 +38,12 @@ def task_rows(seed: int = 0) -> list[Row]:
             None,
             float(held.metrics["success"]),
             "1",
-            "no crossing sequence: the 0.8 m tyres climb 300 mm on traction",
+            (
+                "no crossing sequence: the 0.8 m tyres climb 300 mm on traction"
+                if held.metrics["success"]
+                else "no crossing sequence: with its legs held the chassis does not climb "
+                "300 mm, the sequence is what crosses"
+            ),
             "task",
         )
     )

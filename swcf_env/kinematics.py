@@ -15,6 +15,7 @@ downward from +X, so the rear leg, at θ9 > 90°, trails backward-down.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -550,3 +551,37 @@ class CylinderMap:
         a = np.clip(np.asarray(angle_rad, dtype=float), self.angle_min, self.angle_max)
         inc = (a - self._offset) / self._sign
         return np.sqrt(self._pq2 - self._2pq * np.cos(inc))
+
+
+def least_pitch_middle_on_step(
+    height_m: float,
+    geometry: Geometry = GEOMETRY,
+    assumptions: Assumptions = ASSUMPTIONS,
+    grid: int = 61,
+    step_rad: float = math.radians(0.05),
+) -> float:
+    """Smallest nose-up frame pitch (rad) at which the middle wheels can stand on a step
+    ``height_m`` (m) high while the rear wheels still stand on the ground below it.
+
+    Rigid frame pitched by φ (world height of a base-frame point: x·sin φ + y·cos φ); the
+    herringbone (θ1, θ3) puts the middle wheel centre ``height_m`` above the rear one
+    (θ9), with the front wheel no lower than the middle one (it is above the step top,
+    not inside it).  Searched over the joint ranges (``grid`` points each) and over φ in
+    ``step_rad`` steps up to 60°; ``nan`` if no pitch up to 60° does it.  This is the
+    least pitch any controller needs to get the middle wheels on the step.
+    """
+    if not (math.isfinite(height_m) and 0.0 <= height_m <= 2.0):
+        raise ValueError(f"height_m must be in [0, 2] m, got {height_m!r}")
+    t1 = np.linspace(*angle_limits("AC", geometry), grid)[:, None]
+    t3 = np.linspace(*angle_limits("DF", geometry), grid)[None, :]
+    t9 = np.linspace(*angle_limits("KL", geometry), 2 * grid)
+    f = front_wheel_center(t1, t3, geometry=geometry)
+    m = middle_wheel_center(t1, t3, geometry=geometry, assumptions=assumptions)
+    r = rear_wheel_center(t9, geometry=geometry)
+    for phi in np.arange(0.0, math.radians(60.0), step_rad):
+        s, c = math.sin(phi), math.cos(phi)
+        ym = m[..., 0] * s + m[..., 1] * c
+        ok = f[..., 0] * s + f[..., 1] * c >= ym
+        if ok.any() and ym[ok].max() - (r[:, 0] * s + r[:, 1] * c).min() >= height_m:
+            return float(phi)
+    return math.nan

@@ -302,6 +302,21 @@ def geometry_rows(geometry: Geometry = GEOMETRY) -> list[Row]:
             "agrees: the printed pair solves eq. 19 once its sign typos are fixed",
         )
     )
+    for h_mm, key in ((300.0, "pid_swing_z_deg"), (411.1, "pid_411_swing_z_deg")):
+        rows.append(
+            Row(
+                f"least_pitch_{h_mm:g}mm_deg",
+                f"least frame pitch with the middle wheels on a {h_mm:g} mm step "
+                "(paper: PID frame swing about Z)",
+                P[key],
+                _deg(kin.least_pitch_middle_on_step(h_mm * 1e-3, geometry)),
+                "deg",
+                "the paper's swing cannot hold with its link lengths (and our middle-arm "
+                "assumption): the middle wheels reach the step top, the rear wheels still "
+                "below, only with the frame pitched at least this far "
+                "(kinematics.least_pitch_middle_on_step)",
+            )
+        )
     return rows
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -209,3 +210,50 @@ def test_cylinder_map_is_the_scalar_cosine_law() -> None:
     assert cmap.to_angles(np.full(6, 10.0))[0] == pytest.approx(
         float(kin.cylinder_to_angle("AC", 10.0, clip=True))
     )
+
+
+def _best_middle_over_rear(phi: float) -> float:
+    """Independent of the grid search: SLSQP maximises the middle-over-rear wheel height
+    at frame pitch ``phi`` with the front wheel no lower than the middle one."""
+    from scipy.optimize import minimize
+
+    s, c = math.sin(phi), math.cos(phi)
+
+    def world_y(p: np.ndarray) -> float:
+        return float(p[0] * s + p[1] * c)
+
+    def rise(x: np.ndarray) -> float:
+        m = kin.middle_wheel_center(x[0], x[1])
+        return world_y(m) - world_y(kin.rear_wheel_center(x[2]))
+
+    def front_above(x: np.ndarray) -> float:
+        return world_y(kin.front_wheel_center(x[0], x[1])) - world_y(
+            kin.middle_wheel_center(x[0], x[1])
+        )
+
+    bounds = [kin.angle_limits("AC"), kin.angle_limits("DF"), kin.angle_limits("KL")]
+    best = -math.inf
+    for start in itertools.product(*[np.linspace(lo, hi, 4) for lo, hi in bounds]):
+        res = minimize(
+            lambda x: -rise(x), np.array(start), method="SLSQP", bounds=bounds,
+            constraints=[{"type": "ineq", "fun": front_above}],
+        )  # fmt: skip
+        if res.success and front_above(res.x) >= -1e-6:
+            best = max(best, rise(res.x))
+    return best
+
+
+@pytest.mark.parametrize("height", [0.30, 0.4111])
+def test_least_pitch_for_the_middle_wheels_is_tight(height: float) -> None:
+    phi = kin.least_pitch_middle_on_step(height)
+    assert 0.0 < phi < math.radians(45.0)
+    assert _best_middle_over_rear(phi + math.radians(0.5)) >= height
+    assert _best_middle_over_rear(phi - math.radians(1.0)) < height
+
+
+def test_least_pitch_grows_with_the_step_and_is_zero_on_flat_ground() -> None:
+    pitches = [kin.least_pitch_middle_on_step(h) for h in (0.0, 0.1, 0.2, 0.3, 0.4)]
+    assert pitches[0] == 0.0
+    assert all(b > a for a, b in itertools.pairwise(pitches))
+    with pytest.raises(ValueError, match="height_m"):
+        kin.least_pitch_middle_on_step(float("nan"))
