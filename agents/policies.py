@@ -348,9 +348,9 @@ class PIDPolicy(_ReferencePolicy):
 class HoldPolicy:
     """Baseline: legs held at their reset lengths (zero stroke action), wheels driving.
 
-    Shows what the chassis does with no crossing sequence at all: with 0.8 m tyres it
-    climbs a 300 mm step on traction alone (see the README), so the reference policies'
-    value lies in how, not whether, it crosses there.
+    Shows what the chassis does with no crossing sequence at all: it climbs neither the
+    300 mm nor the 411.1 mm step (tests/test_policies.py), so the reference policies'
+    crossing sequence is what gets it over.
     """
 
     env_kwargs: dict[str, Any] = {"action_mode": "stroke"}
