@@ -38,7 +38,12 @@ def task_rows(seed: int = 0) -> list[Row]:
             None,
             float(held.metrics["success"]),
             "1",
-            "no crossing sequence: the 0.8 m tyres climb 300 mm on traction",
+            (
+                "no crossing sequence: the 0.8 m tyres climb 300 mm on traction"
+                if held.metrics["success"]
+                else "no crossing sequence: with its legs held the chassis does not climb "
+                "300 mm, the sequence is what crosses"
+            ),
             "task",
         )
     )
@@ -102,7 +107,7 @@ def rows_from_traces(pid: EpisodeTrace, conv: EpisodeTrace, pid_411: EpisodeTrac
     for label, stage, key in (
         ("front wheels start crossing", "front_lift", "timeline_front_s"),
         ("middle wheels start crossing", "middle_lift", "timeline_middle_s"),
-        ("rear wheels start crossing", "rear_lift", "timeline_rear_s"),
+        ("rear wheels start crossing", "rear_climb", "timeline_rear_s"),
         ("crossing done", "rear_on", "timeline_done_s"),
     ):
         start = pid.stage_start_s.get(stage, math.nan)
