@@ -1,0 +1,118 @@
+"""SWCFVectorEnv (swcf_env/vector.py) behaves like Gymnasium's SyncVectorEnv.
+
+Same sub-envs, seeds and actions: identical observations, rewards, termination and
+truncation flags and infos (keys, ``_key`` masks, dtypes, values) across episode ends
+and NEXT_STEP autoresets; errors in a worker reach the caller; close is idempotent.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+import swcf_env  # noqa: F401  (registers the envs)
+from swcf_env.vector import STEP_INFO_KEYS, SWCFVectorEnv
+
+KW = {"max_episode_steps": 25}  # short episodes: truncations and autoresets in the test
+
+
+def _assert_infos_equal(got: dict, want: dict, where: str) -> None:
+    assert set(got) == set(want), f"{where}: keys {sorted(set(got) ^ set(want))}"
+    for k, w in want.items():
+        g = got[k]
+        if isinstance(w, dict):
+            _assert_infos_equal(g, w, f"{where}/{k}")
+            continue
+        assert isinstance(g, np.ndarray) and g.dtype == w.dtype, f"{where}/{k}: {g!r} vs {w!r}"
+        assert g.shape == w.shape, f"{where}/{k}"
+        if w.dtype == object:
+            assert [repr(x) for x in g] == [repr(x) for x in w], f"{where}/{k}"
+        else:
+            np.testing.assert_array_equal(g, w, err_msg=f"{where}/{k}")
+
+
+def _sync(n: int, **kw: object) -> SyncVectorEnv:
+    return SyncVectorEnv([lambda: gym.make("SWCF-v0", **KW, **kw)] * n)
+
+
+@pytest.mark.parametrize("num_envs", [1, 3])
+def test_matches_sync_vector_env_across_autoresets(num_envs: int) -> None:
+    ref = _sync(num_envs)
+    venv = SWCFVectorEnv("SWCF-v0", num_envs=num_envs, **KW)
+    try:
+        assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+        assert venv.action_space == ref.action_space
+        assert venv.observation_space == ref.observation_space
+        o1, i1 = venv.reset(seed=11)
+        o2, i2 = ref.reset(seed=11)
+        np.testing.assert_array_equal(o1, o2)
+        _assert_infos_equal(i1, i2, "reset")
+        rng = np.random.default_rng(0)
+        ends = 0
+        for t in range(60):
+            a = rng.uniform(-1.2, 1.2, ref.action_space.shape).astype(np.float32)
+            got = venv.step(a)
+            want = ref.step(a)
+            for k, name in enumerate(("obs", "reward", "terminated", "truncated")):
+                np.testing.assert_array_equal(got[k], want[k], err_msg=f"step {t} {name}")
+                assert got[k].dtype == want[k].dtype, name
+            _assert_infos_equal(got[4], want[4], f"step {t}")
+            ends += int(np.count_nonzero(want[2] | want[3]))
+        assert ends >= num_envs * 2  # two episode ends per sub-env were compared
+    finally:
+        venv.close()
+        ref.close()
+
+
+def test_fault_infos_and_seed_lists_match_sync() -> None:
+    """Non-plain infos (active faults) go through the pipe; seeds given as a list."""
+    faults = {"stuck_valve": {"cylinder": 1, "voltage_v": 2.0, "start_s": 0.1}}
+    ref = _sync(2, faults=faults)
+    venv = SWCFVectorEnv("SWCF-v0", num_envs=2, faults=faults, **KW)
+    try:
+        np.testing.assert_array_equal(venv.reset(seed=[4, 9])[0], ref.reset(seed=[4, 9])[0])
+        a = np.zeros(ref.action_space.shape, np.float32)
+        for t in range(12):
+            got, want = venv.step(a), ref.step(a)
+            np.testing.assert_array_equal(got[0], want[0])
+            _assert_infos_equal(got[4], want[4], f"step {t}")
+        assert got[4]["faults"][1] and got[4]["faults"][1][0]["kind"] == "stuck_valve"
+    finally:
+        venv.close()
+        ref.close()
+
+
+def test_worker_errors_reach_the_caller_and_close_is_idempotent() -> None:
+    venv = SWCFVectorEnv("SWCF-v0", num_envs=2)
+    try:
+        venv.reset(seed=0)
+        bad = np.zeros(venv.action_space.shape, np.float32)
+        bad[1, 2] = np.nan  # row 1 runs in the worker
+        with pytest.raises(ValueError, match="finite"):
+            venv.step(bad)
+        # the env is still usable after the error
+        obs, *_ = venv.step(np.zeros(venv.action_space.shape, np.float32))
+        assert np.isfinite(obs).all()
+    finally:
+        venv.close()
+        venv.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        venv.step(np.zeros(venv.action_space.shape, np.float32))
+
+
+def test_plain_info_keys_are_the_env_step_info_keys() -> None:
+    """The shared-memory layout lists exactly the keys of an ordinary step info."""
+    env = gym.make("SWCF-v0")
+    env.reset(seed=0)
+    info = env.step(env.action_space.sample())[4]
+    assert tuple(info) == STEP_INFO_KEYS
+    env.close()
+
+
+def test_bad_arguments_raise() -> None:
+    with pytest.raises(ValueError, match="num_envs"):
+        SWCFVectorEnv("SWCF-v0", num_envs=0)
+    with pytest.raises(ValueError, match="spin_s"):
+        SWCFVectorEnv("SWCF-v0", num_envs=1, spin_s=-1.0)
