@@ -22,7 +22,11 @@ formed per round):
   env and policy time separately.
 * ``ppo_fps_swcf`` / ``ppo_fps_ant`` — SB3 PPO, identical settings, 1 env, n_steps 2048.
 * ``vec_speedup_2envs`` — ``gym.make_vec(..., num_envs=2, vectorization_mode="async")``
-  env-steps/s over one env's.
+  env-steps/s over one env's; beside it, not instead of it,
+  ``vec_speedup_2envs.swcf_vector``: :class:`swcf_env.vector.SWCFVectorEnv` (one sub-env
+  in process, one worker, shared memory) over the same one-env rate.
+* ``pid_episode.physics_floor_s`` — the PID episode's recorded controls replayed by plain
+  ``mj_step``: the physics alone.
 * ``hydraulics_us_per_substep`` — :meth:`CylinderBank.step_unchecked` alone, and the
   in-loop overhead of each substep-loop backend over raw ``mj_step``.
 """
@@ -318,8 +322,10 @@ def pid_episode(max_repeats: int, **extra_kwargs: Any) -> dict[str, Any]:
         steps = n
         metrics = info.get("episode_metrics") or {}
         success = metrics.get("success")
+    physics_floor = pid_physics_floor_s(env, policy, layout, max_repeats)
     env.close()
     return {
+        "physics_floor_s": summary(physics_floor),
         "policy": "agents.policies.PIDPolicy" if policy is not None else "pending: stand-in",
         "label": (
             "PIDPolicy (paper gains), valve mode, frame_skip 10"
@@ -333,6 +339,43 @@ def pid_episode(max_repeats: int, **extra_kwargs: Any) -> dict[str, Any]:
         "env_s": summary(env_s),
         "policy_s": summary(pol_s),
     }
+
+
+def pid_physics_floor_s(env: Any, policy: Any, layout: Any, repeats: int) -> list[float]:
+    """Wall s of plain ``mj_step`` for one PID episode: the episode is run once with its
+    substep controls recorded (reference loop), then ``mujoco.rollout`` (C, no Python, no
+    hydraulics) replays them from the same state ``repeats`` times — what the physics
+    alone costs, the floor under ``pid_episode_wall_s``."""
+    from mujoco import rollout
+
+    u = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    target = obs[layout.leg_angles].copy()
+    if policy is not None:
+        policy.reset()
+    m, d = u.model, u.data
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state0, spec)
+    u.physics.ctrl_log = log = []
+    while True:
+        if policy is not None:
+            action, _ = policy.predict(obs)
+        else:
+            action = np.clip(5.0 * (target - obs[layout.leg_angles]), -1.0, 1.0)
+        obs, _, term, trunc, _ = env.step(action)
+        if term or trunc:
+            break
+    u.physics.ctrl_log = None
+    ctrl = np.asarray(log)
+    d2 = mujoco.MjData(m)
+    rollout.rollout(m, d2, state0, ctrl[:10])  # warm-up
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        rollout.rollout(m, d2, state0, ctrl)
+        out.append(time.perf_counter() - t0)
+    return out
 
 
 def ppo_fps(env_id: str, total_steps: int, seed: int = 0) -> float:
@@ -367,6 +410,26 @@ def vec_rates(seconds: float) -> tuple[float, float]:
         rates.append(n / (time.perf_counter() - t0))
         venv.close()
     return rates[0], rates[1]
+
+
+def swcf_vector_rate(seconds: float, num_envs: int = 2) -> float:
+    """Env-steps/s of :class:`swcf_env.vector.SWCFVectorEnv` (sub-env 0 in this process,
+    the other in a worker over shared memory), random actions, autoresets included."""
+    from swcf_env.vector import SWCFVectorEnv
+
+    venv = SWCFVectorEnv("SWCF-v0", num_envs=num_envs)
+    venv.reset(seed=0)
+    venv.action_space.seed(0)
+    for _ in range(5):
+        venv.step(venv.action_space.sample())
+    n = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        venv.step(venv.action_space.sample())
+        n += num_envs
+    rate = n / (time.perf_counter() - t0)
+    venv.close()
+    return rate
 
 
 def _process_worker(seconds: float, queue: Any) -> None:
@@ -475,6 +538,9 @@ def run_suite(
         add("vec_steps_per_s.1env", one)
         add("vec_steps_per_s.2envs_async", two)
         add("vec_speedup_2envs", two / one)
+        custom = swcf_vector_rate(seconds)
+        add("vec_steps_per_s.2envs_swcf_vector", custom)
+        add("vec_speedup_2envs.swcf_vector", custom / one)
         p1 = independent_processes_rate(1, seconds)
         p2 = independent_processes_rate(2, seconds)
         add("independent_processes_speedup_2", p2 / p1)
@@ -558,10 +624,13 @@ def to_markdown(res: dict[str, Any]) -> str:
             f"{pe['label']}; env keywords {pe['env_kwargs']}; {pe['steps']} steps; "
             f"success: {pe['success']}.",
             "",
+            "``physics_floor_s``: plain ``mj_step`` (mujoco.rollout) replaying the episode's "
+            "recorded controls — the physics alone.",
+            "",
             "| part | median s | [min – max] |",
             "|---|---|---|",
         ]
-        for part in ("wall_s", "env_s", "policy_s"):
+        for part in ("wall_s", "env_s", "policy_s", "physics_floor_s"):
             s = pe[part]
             lines.append(f"| {part} | {s['median']:.3f} | [{s['min']:.3f} – {s['max']:.3f}] |")
     lines += [
