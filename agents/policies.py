@@ -61,24 +61,34 @@ STAGES = (
 
 @dataclass(frozen=True)
 class SequenceConfig:
-    """Distances (m) of the crossing sequence."""
+    """Distances (m) and rates of the crossing sequence.
+
+    ``lead_m``, ``cylinder_speed_m_s`` and ``middle_lift_theta1_fraction`` were chosen by
+    a sweep of the PID over 300 and 411.1 mm steps (2 seeds each, reset noise 0.01 rad;
+    every point of the grid lead 0.2–0.8 m × speed 0.05–0.2 m/s × fraction 0.5–1 crossed
+    300 mm): the slowest cylinders (0.05 m/s) with AC fully out gave the least frame
+    pitch swing (16° at 300 mm, 25° at 411.1 mm, against 27° and 35° at the first
+    choice 0.6 m, 0.15 m/s, 0.75) — near the kinematic least pitch of
+    :func:`swcf_env.kinematics.least_pitch_middle_on_step`.
+    """
 
     clearance_m: float = 0.05
     """Extra lift above the step top."""
     press_m: float = 0.03
     """How far a wheel put down on the step is commanded below the top (it takes load)."""
-    lead_m: float = 0.60
+    lead_m: float = 0.40
     """Start lifting when a wheel's leading edge is this far from the step face."""
-    cylinder_speed_m_s: float = 0.15
+    cylinder_speed_m_s: float = 0.05
     """Rate at which the reference cylinder lengths move to a new stage's targets
     ("the hydraulic cylinders AC and DF moving at the same speed", §4.2)."""
     rear_lead_m: float = 0.10
-    """``lead_m`` for the rear wheels (the ``rear_climb`` stage starts this far from the face)."""
+    """``lead_m`` for the rear wheels: the ``rear_climb`` stage (same targets as
+    ``middle_on``) is entered this far from the face; it marks the timeline."""
     past_m: float = 0.12
     """A wheel counts as over the step when its centre is this far past the edge."""
     edge_threshold_m: float = 0.05
     """Smallest rise in the terrain profile that counts as a step."""
-    middle_lift_theta1_fraction: float = 0.75
+    middle_lift_theta1_fraction: float = 1.0
     """θ1 while the middle wheels are lifted, as a fraction of the AC range (1 = AC fully
     out: the frame's front pushed up most; lower values pitch the frame less)."""
 
@@ -106,7 +116,7 @@ class CrossingSequence:
         self._am = kin.middle_arm_length()
         self._gamma = kin.middle_arm_included_angle()
         self._x9 = -g.L1
-        self._cache: dict[tuple[str, float], np.ndarray] = {}
+        self._cache: dict[tuple[str, float], tuple[np.ndarray, np.ndarray]] = {}
         self.reset()
 
     def reset(self) -> None:
@@ -124,8 +134,8 @@ class CrossingSequence:
     def _edge(self, obs: np.ndarray) -> tuple[float, float] | None:
         """(edge x from the base origin along the heading (m), step height (m)) or None."""
         prof = obs[self.layout.profile]
-        rise = np.diff(prof)
-        k = int(np.argmax(rise))
+        rise = prof[1:] - prof[:-1]
+        k = int(rise.argmax())
         if rise[k] < self.cfg.edge_threshold_m:
             return None
         x_edge = 0.5 * (self.profile_x[k] + self.profile_x[k + 1])
@@ -154,10 +164,12 @@ class CrossingSequence:
         return np.array([x * cp + y * sp for x, y in (front, middle, rear)])
 
     # ------------------------------------------------------------------ targets
-    def _targets(self, stage: str, h: float) -> np.ndarray:
+    def _goal(self, stage: str, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """(target angles (rad), their cylinder lengths (m)) of ``stage``, cached."""
         key = (stage, round(h, 4))
-        if key in self._cache:
-            return self._cache[key]
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
         c, p, d0 = self.cfg.clearance_m, self.cfg.press_m, self.depth0
         t9_0 = self.travel[4]
         t9_low = kin.angle_limits("KL")[0]  # rear leg fully down: raises the frame's rear
@@ -180,21 +192,27 @@ class CrossingSequence:
             t1, t3, _ = kin.herringbone_angles(d0, d0)
             t9 = t9_low
         out = np.array([t1, t1, t3, t3, t9, t9])
-        self._cache[key] = out
-        return out
+        self._cache[key] = (out, self.cylinders.to_lengths(out))
+        return self._cache[key]
 
     def reference(self, obs: np.ndarray, dt: float) -> np.ndarray:
         """Advance the stage machine; return reference angles (rad) that move towards the
         stage targets with every cylinder at ≤ ``cylinder_speed_m_s``."""
-        goal = self.cylinders.to_lengths(self(obs))
-        if self.reference_lengths is None:
-            self.reference_lengths = self.cylinders.to_lengths(self.travel)
+        goal = self._advance(obs)[1]
+        ref = self.reference_lengths
+        if ref is None:
+            ref = self.reference_lengths = self.cylinders.to_lengths(self.travel)
         step = self.cfg.cylinder_speed_m_s * dt
-        self.reference_lengths += np.clip(goal - self.reference_lengths, -step, step)
-        return self.cylinders.to_angles(self.reference_lengths)
+        move = goal - ref
+        ref += move.clip(-step, step, out=move)
+        return self.cylinders.to_angles(ref)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Advance the stage machine on ``obs``; return the six target angles (rad)."""
+        return self._advance(obs)[0]
+
+    def _advance(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Advance the stage machine on ``obs``; return the stage's (angles, lengths)."""
         edge = self._edge(obs)
         if edge is not None:
             x_edge, rise = edge
@@ -213,7 +231,7 @@ class CrossingSequence:
             while self.stage in transitions and transitions[self.stage]:
                 self.stage += 1
         h = self.height if self.height is not None else 0.0
-        return self._targets(self.stage_name, h)
+        return self._goal(self.stage_name, h)
 
 
 class _ReferencePolicy:
@@ -324,6 +342,8 @@ class PIDPolicy(_ReferencePolicy):
         self.kd = np.array([c.kd for c in self.conventions])
         self.tf = np.array([c.derivative_time_constant for c in self.conventions])
         self.vlim = np.array([c.voltage_limit for c in self.conventions])
+        self.alpha = self.dt / (self.tf + self.dt)
+        """Derivative filter coefficient per control step, dt / (T_f + dt)."""
 
     def _start(self, obs: np.ndarray) -> None:
         self.integral = np.zeros(6)
@@ -336,13 +356,12 @@ class PIDPolicy(_ReferencePolicy):
         if self.prev_error is None:
             self.prev_error = error
         raw = (error - self.prev_error) / dt
-        alpha = dt / (self.tf + dt)
-        self.deriv += alpha * (raw - self.deriv)
+        self.deriv += self.alpha * (raw - self.deriv)
         self.prev_error = error
         u = self.kp * error + self.ki * (self.integral + error * dt) + self.kd * self.deriv
         saturated = np.abs(u) >= self.vlim
         self.integral = np.where(saturated, self.integral, self.integral + error * dt)
-        return np.clip(u / self.vlim, -1.0, 1.0)
+        return (u / self.vlim).clip(-1.0, 1.0)
 
 
 class HoldPolicy:

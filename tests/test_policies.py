@@ -44,11 +44,25 @@ def _episode(env: gym.Env, policy, seed: int) -> tuple[dict, list[str]]:
             return info, stages
 
 
-@pytest.mark.parametrize("seed", range(5))
-def test_pid_crosses_300mm_on_every_seed(seed: int) -> None:
-    env = _env(PIDPolicy, reset_noise_scale=0.01)
-    info, stages = _episode(env, PIDPolicy(env), seed)
-    env.close()
+SEEDS = range(5)
+
+
+@pytest.fixture(scope="module")
+def runs_300() -> dict[str, list[tuple[dict, list[str]]]]:
+    """PID and conventional at 300 mm on seeds 0–4 (reset noise 0.01 rad): run once."""
+    out: dict[str, list[tuple[dict, list[str]]]] = {}
+    for name, cls in (("pid", PIDPolicy), ("conventional", ConventionalPolicy)):
+        out[name] = []
+        for seed in SEEDS:
+            env = _env(cls, reset_noise_scale=0.01)
+            out[name].append(_episode(env, cls(env), seed))
+            env.close()
+    return out
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_pid_crosses_300mm_on_every_seed(runs_300, seed: int) -> None:
+    info, stages = runs_300["pid"][seed]
     assert info["episode_metrics"]["success"], info["episode_metrics"]
     assert info["is_success"]
     # the sequence ran forward to its last stage (a stage may pass within one step)
@@ -56,11 +70,17 @@ def test_pid_crosses_300mm_on_every_seed(seed: int) -> None:
     assert order == sorted(order) and order[-1] == len(STAGES) - 1
 
 
-def test_conventional_crosses_300mm() -> None:
-    env = _env(ConventionalPolicy)
-    info, _ = _episode(env, ConventionalPolicy(env), 0)
-    env.close()
-    assert info["episode_metrics"]["success"]
+def test_conventional_crosses_300mm(runs_300) -> None:
+    assert all(info["episode_metrics"]["success"] for info, _ in runs_300["conventional"])
+
+
+def test_pid_is_smoother_than_conventional_at_300mm(runs_300) -> None:
+    """The paper's claim (Figs. 13–14), on the same seeds: lower CoM fluctuation and
+    less frame pitch with the PID.  (At 411.1 mm ours does not hold it: README.)"""
+    pid = [info["episode_metrics"] for info, _ in runs_300["pid"]]
+    conv = [info["episode_metrics"] for info, _ in runs_300["conventional"]]
+    for key in ("com_fluctuation_mm", "swing_z_deg"):
+        assert all(p[key] < c[key] for p, c in zip(pid, conv, strict=True)), key
 
 
 @pytest.mark.parametrize("cls", [PIDPolicy, ConventionalPolicy])
@@ -68,7 +88,7 @@ def test_policies_read_only_the_observation(cls: type) -> None:
     env = HideInternals(_env(cls))
     policy = cls(env)
     obs, _ = env.reset(seed=0)
-    for k in range(60):
+    for k in range(int(round(1.5 / env.get_wrapper_attr("dt")))):  # 1.5 s: meets the step
         action, state = policy.predict(obs, episode_start=np.array([k == 0]))
         assert state is None
         assert action.shape == env.action_space.shape and action.dtype == np.float32
