@@ -15,13 +15,18 @@ from swcf_env.report_rows import Row
 
 NOTE_SWING = (
     "with the paper's leg geometry the frame must pitch nose-up to lift the middle wheels "
-    "onto the step (the herringbone rear mechanism alone lifts them only a few cm relative to "
-    "the frame); the controller cannot remove that pitch"
+    "onto the step (least pitch: rows least_pitch_*); the controller cannot remove it"
 )
-NOTE_COMPARE = (
-    "PID and conventional follow the same ramped references; in our physics the K_e servo "
-    "of the conventional reading is already damped, so the PID does not improve on it"
-)
+
+
+def compare_note(pid: float, conv: float, what: str) -> str:
+    """How the PID's ``what`` compares with the conventional one's (same seed)."""
+    verdict = "lower" if pid < conv else "not lower"
+    return (
+        f"PID {pid:.1f} vs conventional {conv:.1f}: the PID's {what} is {verdict}; both "
+        "follow the same ramped references, and the conventional reading's K_e servo is "
+        "already damped, so the difference is small"
+    )
 
 
 def task_rows(seed: int = 0) -> list[Row]:
@@ -65,13 +70,16 @@ def rows_from_traces(pid: EpisodeTrace, conv: EpisodeTrace, pid_411: EpisodeTrac
     """The task rows from already-run episodes."""
     p = PAPER_PRINTED
     rows: list[Row] = []
+    com_note = compare_note(
+        pid.metrics["com_fluctuation_mm"], conv.metrics["com_fluctuation_mm"], "CoM fluctuation"
+    )
     for name, tr in (("pid", pid), ("conventional", conv)):
         m = tr.metrics
         rows += [
             Row(f"task.{name}_300.success", f"{name}: crossing success, 300 mm", 1.0,
                 float(m["success"]), "1", "", "task"),
             Row(f"task.{name}_300.com_fluctuation_mm", f"{name}: CoM vertical fluctuation",
-                p[f"{name}_com_fluctuation_mm"], m["com_fluctuation_mm"], "mm", NOTE_COMPARE,
+                p[f"{name}_com_fluctuation_mm"], m["com_fluctuation_mm"], "mm", com_note,
                 "task"),
             Row(f"task.{name}_300.response_time_s", f"{name}: response time",
                 p[f"{name}_response_time_s"], m["response_time_s"], "s",
