@@ -180,3 +180,13 @@ def _episode_any(env: gym.Env, policy, seed: int) -> tuple[dict, int]:
         k += 1
         if term or trunc:
             return info, k
+
+
+@pytest.mark.parametrize("height", [0.10, 0.20])
+def test_pid_crosses_lower_steps_too(height: float) -> None:
+    """The sequence scales its targets with the observed height (any reachable step)."""
+    env = _env(PIDPolicy, height)
+    info, stages = _episode(env, PIDPolicy(env), 0)
+    env.close()
+    assert info["episode_metrics"]["success"], info["episode_metrics"]
+    assert stages[-1] == STAGES[-1]
