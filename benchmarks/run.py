@@ -393,31 +393,9 @@ def ppo_fps(env_id: str, total_steps: int, seed: int = 0) -> float:
     return fps
 
 
-def vec_rates(seconds: float) -> tuple[float, float]:
-    """(env-steps/s of 1 env, of ``make_vec`` async with 2 envs), random actions."""
-    rates = []
-    for num, mode in ((1, "sync"), (2, "async")):
-        venv = gym.make_vec("swcf_env:SWCF-v0", num_envs=num, vectorization_mode=mode)
-        venv.reset(seed=0)
-        venv.action_space.seed(0)
-        for _ in range(5):
-            venv.step(venv.action_space.sample())
-        n = 0
-        t0 = time.perf_counter()
-        while time.perf_counter() - t0 < seconds:
-            venv.step(venv.action_space.sample())
-            n += num
-        rates.append(n / (time.perf_counter() - t0))
-        venv.close()
-    return rates[0], rates[1]
-
-
-def swcf_vector_rate(seconds: float, num_envs: int = 2) -> float:
-    """Env-steps/s of :class:`swcf_env.vector.SWCFVectorEnv` (sub-env 0 in this process,
-    the other in a worker over shared memory), random actions, autoresets included."""
-    from swcf_env.vector import SWCFVectorEnv
-
-    venv = SWCFVectorEnv("SWCF-v0", num_envs=num_envs)
+def vector_rate(venv: Any, seconds: float) -> float:
+    """Env-steps/s of a vector env with random actions (autoresets included); closes it."""
+    num = int(venv.num_envs)
     venv.reset(seed=0)
     venv.action_space.seed(0)
     for _ in range(5):
@@ -426,10 +404,28 @@ def swcf_vector_rate(seconds: float, num_envs: int = 2) -> float:
     t0 = time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         venv.step(venv.action_space.sample())
-        n += num_envs
+        n += num
     rate = n / (time.perf_counter() - t0)
     venv.close()
     return rate
+
+
+def vec_rates(seconds: float) -> tuple[float, float]:
+    """(env-steps/s of 1 env, of ``make_vec`` async with 2 envs), random actions."""
+    return tuple(  # type: ignore[return-value]
+        vector_rate(
+            gym.make_vec("swcf_env:SWCF-v0", num_envs=num, vectorization_mode=mode), seconds
+        )
+        for num, mode in ((1, "sync"), (2, "async"))
+    )
+
+
+def swcf_vector_rate(seconds: float, num_envs: int = 2) -> float:
+    """Env-steps/s of :class:`swcf_env.vector.SWCFVectorEnv` (sub-env 0 in this process,
+    the other in a worker over shared memory), random actions, autoresets included."""
+    from swcf_env.vector import SWCFVectorEnv
+
+    return vector_rate(SWCFVectorEnv("SWCF-v0", num_envs=num_envs), seconds)
 
 
 def _process_worker(seconds: float, queue: Any) -> None:
