@@ -14,9 +14,8 @@ command:
 - '3'
 - --eval-freq
 - '50000'
-- --no-progress-bar
 - --out
-- runs/ppo_shipped
+- /work/ppo_run
 - --save-freq
 - '100000'
 - --seed
