@@ -198,10 +198,11 @@ class Assumptions:
     front wheels swings the middle wheels forward (to about −0.1 m), so the CoM is
     behind them; in the rear stage the middle wheels are back near −0.34 … −0.40 m, just
     behind the CoM, so the rear wheels carry little load while they climb the step
-    face.  Chosen by sweeping it for the PID crossing the 411.1 mm step (5 seeds, reset
-    noise 0.01 rad; 300 mm crossed at every value): −0.55 m (our first choice) 0 of 5,
-    −0.45 0/5, −0.40 0/5, −0.37 2/5, −0.35 5/5, −0.33 5/5, −0.30 5/5 (larger pitch
-    swing); 0.04 m from the edge of the working range."""
+    face.  Evidence: ``python -m benchmarks.com_sweep`` (the PID with the default
+    crossing sequence, 5 seeds with 0.01 rad reset noise) crosses 300 mm at every value
+    from −0.55 to −0.30 m but 411.1 mm only from −0.40 m forward (−0.55 m, our first
+    choice: 0 of 5; −0.45: 1 of 5; −0.40 … −0.30: 5 of 5, pitch swing 25°); −0.33 m
+    keeps 7 cm from that edge."""
     front_leg_mass: float = 40.0
     """Front-wheel leg, kg (each)."""
     herringbone_mass: float = 50.0
