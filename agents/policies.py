@@ -63,12 +63,13 @@ STAGES = (
 class SequenceConfig:
     """Distances (m) and rates of the crossing sequence.
 
-    ``lead_m``, ``cylinder_speed_m_s`` and ``middle_lift_theta1_fraction`` were chosen by
-    a sweep of the PID over 300 and 411.1 mm steps (2 seeds each, reset noise 0.01 rad;
-    every point of the grid lead 0.2–0.8 m × speed 0.05–0.2 m/s × fraction 0.5–1 crossed
-    300 mm): the slowest cylinders (0.05 m/s) with AC fully out gave the least frame
-    pitch swing (16° at 300 mm, 25° at 411.1 mm, against 27° and 35° at the first
-    choice 0.6 m, 0.15 m/s, 0.75) — near the kinematic least pitch of
+    ``lead_m``, ``cylinder_speed_m_s`` and ``middle_lift_theta1_fraction`` come from
+    ``python -m benchmarks.sequence_sweep`` (the PID at 300 and 411.1 mm, 2 seeds each,
+    reset noise 0.01 rad): every point of its grid (lead 0.4–0.8 m × speed 0.05–0.15
+    m/s × fraction 0.75–1) crosses both heights; the slowest cylinders with AC fully out
+    and lead 0.4 m give the least frame pitch swing and CoM fluctuation (16.0° / 24.8°,
+    57 / 95 mm at 300 / 411.1 mm, against 27.2° / 35.1°, 109 / 161 mm at our first
+    choice 0.6 m, 0.15 m/s, 0.75), near the kinematic least pitch of
     :func:`swcf_env.kinematics.least_pitch_middle_on_step`.
     """
 
