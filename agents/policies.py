@@ -67,8 +67,9 @@ class SequenceConfig:
     ``python -m benchmarks.sequence_sweep`` (the PID at 300 and 411.1 mm, 2 seeds each,
     reset noise 0.01 rad): every point of its grid (lead 0.4–0.8 m × speed 0.05–0.15
     m/s × fraction 0.75–1) crosses both heights; the slowest cylinders with AC fully out
-    and lead 0.4 m give the least frame pitch swing and CoM fluctuation (16.0° / 24.8°,
-    57 / 95 mm at 300 / 411.1 mm, against 27.2° / 35.1°, 109 / 161 mm at our first
+    and lead 0.4 m give the least CoM fluctuation at both heights and the least pitch
+    swing at 411.1 mm, 0.2° above the least at 300 mm (16.0° / 24.8°, 57 / 95 mm at
+    300 / 411.1 mm, against 27.2° / 35.1°, 109 / 161 mm at our first
     choice 0.6 m, 0.15 m/s, 0.75), near the kinematic least pitch of
     :func:`swcf_env.kinematics.least_pitch_middle_on_step`.
     """
