@@ -14,46 +14,30 @@ import argparse
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 HEIGHTS = (0.30, 0.4111)
 
 _CHILD = """
 import json, sys
-import numpy as np
 from swcf_env.params import ASSUMPTIONS
 object.__setattr__(ASSUMPTIONS, "chassis_com_x", float(sys.argv[1]))
-import gymnasium as gym
-import swcf_env
-from agents.policies import PIDPolicy
+from agents.policies import SequenceConfig
+from benchmarks.sequence_sweep import episode
 out = {}
 for h in (0.30, 0.4111):
-    rows = []
-    for seed in range(int(sys.argv[2])):
-        kw = dict(PIDPolicy.env_kwargs)
-        kw["max_episode_steps"] = swcf_env.episode_steps(kw["frame_skip"])
-        env = gym.make("SWCF-v0", obstacle_height=h, reset_noise_scale=0.01, **kw)
-        pol = PIDPolicy(env)
-        obs, _ = env.reset(seed=seed)
-        start = True
-        while True:
-            act, _ = pol.predict(obs, episode_start=np.array([start]))
-            start = False
-            obs, _, term, trunc, info = env.step(act)
-            if term or trunc:
-                break
-        env.close()
-        m = info["episode_metrics"]
-        rows.append((bool(m["success"]), m["swing_z_deg"], m["com_fluctuation_mm"]))
-    out[str(h)] = rows
+    ms = [episode(SequenceConfig(), h, seed) for seed in range(int(sys.argv[2]))]
+    out[str(h)] = [(bool(m["success"]), m["swing_z_deg"], m["com_fluctuation_mm"]) for m in ms]
 print(json.dumps(out))
 """
 
 
 def sweep_one(com_x: float, seeds: int) -> dict[str, list[tuple[bool, float, float]]]:
     """PID episodes at 300 and 411.1 mm with the CoM at ``com_x`` (m), in a subprocess."""
+    root = Path(__file__).resolve().parent.parent  # the checkout: benchmarks importable
     res = subprocess.run(
         [sys.executable, "-c", _CHILD, repr(com_x), str(seeds)],
-        check=True, capture_output=True, text=True,
+        check=True, capture_output=True, text=True, cwd=root,
     )  # fmt: skip
     return json.loads(res.stdout.strip().splitlines()[-1])
 
