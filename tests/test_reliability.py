@@ -248,10 +248,13 @@ def _diverge(kind: str, u: Any) -> None:
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("kind", ["nan_qvel", "nan_qpos", "huge_qvel", "nan_pressure"])
-def test_divergence_terminates_cleanly_and_reset_recovers(backend: str, kind: str) -> None:
+def test_divergence_terminates_cleanly_and_reset_recovers(
+    backend: str, kind: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """MuJoCo silently auto-resets a non-finite state to qpos0 and only leaves a warning;
     the env must see it (every backend, numba's direct mj_step included): terminated,
     failure "divergence: …", finite observation and reward, then a normal reset."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to ./MUJOCO_LOG.TXT
     e = gym.make("SWCF-v0", action_mode="valve", privileged=True)
     u = e.unwrapped
     u.physics.backend = backend
@@ -271,8 +274,11 @@ def test_divergence_terminates_cleanly_and_reset_recovers(backend: str, kind: st
     e.close()
 
 
-def test_absurd_supply_pressure_never_gives_nan() -> None:
+def test_absurd_supply_pressure_never_gives_nan(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """10⁶ × P_s (a stiff, wild setting): the episode ends with a named failure, finite."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to ./MUJOCO_LOG.TXT
     from swcf_env.params import ASSUMPTIONS, HYDRAULICS
 
     e = gym.make("SWCF-v0")
