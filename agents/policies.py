@@ -27,11 +27,11 @@ Crossing sequence (stage switching from observed wheel/terrain positions, not a 
 5. ``middle_on`` — middle wheel centres past the edge: herringbone level on the step.
 6. ``rear_climb`` — the rear wheels near the face: the rear legs (KL) stay fully
    extended, holding the frame's rear up (less pitch), while the rear wheels climb the
-   face on traction.  The paper lifts them clear with KL; in our model the front and
-   middle wheels cannot carry the chassis alone (its CoM cannot lie ahead of the middle
-   wheels in every stage, see ``Assumptions.chassis_com_x``), so a lifted rear wheel
-   tips the frame backwards: KL raising a loaded wheel pitches the frame nose-up past
-   the 35° tip-over limit at 411.1 mm.
+   face on traction.  The paper lifts them clear with KL; in our model the frame is
+   still pitched nose-up here (the front and middle wheels can share the step top only
+   below about 5° of pitch, :func:`swcf_env.kinematics.least_pitch_middle_on_step`), so
+   the front wheels hang in the air and the rear wheels carry load: KL raising them
+   lowers the frame's rear and pitched it past the 35° tip-over limit at 411.1 mm.
 7. ``rear_on`` / ``done`` — past the edge: back to the travel posture.
 """
 
@@ -92,7 +92,8 @@ class SequenceConfig:
     """Smallest rise in the terrain profile that counts as a step."""
     middle_lift_theta1_fraction: float = 1.0
     """θ1 while the middle wheels are lifted, as a fraction of the AC range (1 = AC fully
-    out: the frame's front pushed up most; lower values pitch the frame less)."""
+    out: the frame's front pushed up most, which gave the least pitch swing in the sweep
+    above)."""
 
 
 class CrossingSequence:

@@ -286,7 +286,7 @@ def test_absurd_supply_pressure_never_gives_nan(
     e.reset(seed=0)
     u.physics.rebuild_bank(HYDRAULICS, ASSUMPTIONS.replace(supply_pressure=1.6e13))
     term, info = False, {}
-    for k in range(600):  # within the 11 s episode (550 steps) the chassis shakes over
+    for k in range(550):  # one whole 11 s episode: the chassis shakes itself over
         obs, r, term, _, info = e.step(np.full(6, 1.0 if k % 2 else -1.0))
         assert np.isfinite(obs).all() and np.isfinite(r)
         if term:
