@@ -85,6 +85,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
+from swcf_env import fast_step
 from swcf_env import faults as flt
 from swcf_env.params import ASSUMPTIONS, HYDRAULICS
 from swcf_env.physics import ChassisPhysics, PhysicsDivergedError, check_timestep
@@ -477,7 +478,7 @@ class SWCFEnv(gym.Env, EzPickle):
         self._faults = faults
         self._faults_started = [False] * len(faults)
         self._sensor_faults = sensor
-        obs = self._get_obs()
+        obs, _ = self._observe()
         return obs, self._get_info(np.zeros(6), {}, failure=None, clipped=0)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -495,7 +496,8 @@ class SWCFEnv(gym.Env, EzPickle):
         except PhysicsDivergedError as exc:
             failure = f"divergence: {exc}"
             self._recover_from_divergence()
-        rpy = p.frame_rpy_floats()
+        # the observation is of the state after the substeps; nothing below changes it
+        obs, rpy = self._observe()
         roll, pitch = rpy[0], rpy[1]
         if failure is None:
             failure = self._failure(rpy)
@@ -522,7 +524,6 @@ class SWCFEnv(gym.Env, EzPickle):
             p.time - self._t0, com_z, roll, pitch, forces, touching, self._success
         )
         terminated = failure is not None
-        obs = self._get_obs(rpy)
         info = self._get_info(forces, terms, failure=failure, clipped=clipped, rpy=rpy)
         if self.render_mode == "human":
             self.render()
@@ -579,7 +580,10 @@ class SWCFEnv(gym.Env, EzPickle):
         array expressions in the comments), numpy only for the cosine law."""
         p = self.physics
         a = act.tolist()[:6]
-        if self.action_mode == "stroke":
+        if self.action_mode == "stroke" and self._fk_stroke is not None:
+            self._fk.stroke_command(act, *self._fk_stroke)  # the expressions below, compiled
+            self._last_command = self._fk_cmd.tolist()
+        elif self.action_mode == "stroke":
             # target = where(a >= 0, mid + a (hi − mid), mid + a (mid − lo))
             target = [
                 m + x * up if x >= 0 else m + x * down
@@ -627,8 +631,53 @@ class SWCFEnv(gym.Env, EzPickle):
         t = self._terrain
         self._step_terrain = t if isinstance(t, StepTerrain) else None
         self._goal_x = float(t.goal_x)
+        self._bind_compiled(mid)
+
+    def _bind_compiled(self, mid: np.ndarray) -> None:
+        """Arguments of the compiled stroke map and observation
+        (:mod:`swcf_env.fast_step`), or ``None`` where the Python path runs: numba
+        missing, or (observation only) not a step terrain or no contiguous tendon block."""
+        p = self.physics
+        k = fast_step.kernels()
+        self._fk = k
+        self._fk_stroke = self._fk_obs = None
+        if k is None:
+            return
+        pq2, twopq, sign, offset = p.cylinders.cosine_law_terms()
+        self._fk_cmd = np.zeros(6)
+        self._fk_stroke = (
+            mid.copy(), p.stroke_max - mid, mid - p.stroke_min, p.stroke_min, p.stroke_max,
+            pq2, twopq, sign, offset, self.data.qpos, np.ascontiguousarray(p._leg_qpos),
+            p.ke, p.direction, float(p.voltage_limit), p.target_angle, self._fk_cmd,
+        )  # fmt: skip
+        t = self._step_terrain
+        if t is None or p._v_ten_len is None:
+            return
+        d, h = self.data, p.handles
+        offs = self._profile_offsets()  # also makes self._vel6
+        self._fk_obs = (
+            p._v_ten_len, d.ten_velocity[p._ten_sl], d.qpos, np.ascontiguousarray(p._leg_qpos),
+            d.qvel, int(h.root_dof_adr + 3), p._v_frame_xmat, p._v_base, self._vel6,
+            p._force_mean, CONTACT_THRESHOLD_N, offs, float(self.profile_start),
+            float(t.face_x), float(t.top_length), float(t.width), float(t.obstacle_height),
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ observation / info
+    def _observe(self) -> tuple[np.ndarray, tuple[float, float, float]]:
+        """``(observation, frame (roll, pitch, yaw) in rad)`` of the current state: one
+        compiled call (:func:`swcf_env.fast_step.observe_step_terrain`) on a step terrain
+        with numba, else :meth:`_get_obs`."""
+        args = self._fk_obs
+        if args is None:
+            rpy = self.physics.frame_rpy_floats()
+            return self._get_obs(rpy), rpy
+        p = self.physics
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE,
+                                 p.handles.base_site_id, self._vel6, 0)  # fmt: skip
+        obs = np.empty(self.observation_layout.size)
+        rpy = self._fk.observe_step_terrain(obs, *args)
+        return self._finish_obs(obs), rpy
+
     def _get_obs(self, rpy: tuple[float, float, float] | None = None) -> np.ndarray:
         p, d = self.physics, self.data
         h = p.handles
@@ -663,6 +712,14 @@ class SWCFEnv(gym.Env, EzPickle):
         np.greater(forces, CONTACT_THRESHOLD_N, out=obs[24:30])
         obs[30:36] = forces
         np.subtract(hs[:-1], ground, out=obs[lay.profile])
+        return self._finish_obs(obs)
+
+    def _finish_obs(self, obs: np.ndarray) -> np.ndarray:
+        """Add the valve states and pressures (where the layout has them), observation
+        noise and sensor faults to an observation whose first 36 + profile entries are
+        written; returns it (a new array when noise is added)."""
+        p = self.physics
+        lay = self.observation_layout
         if lay.valve_states is not None:
             bank = p.bank
             i0 = lay.valve_states.start

@@ -541,6 +541,12 @@ class CylinderMap:
         """Sign of dθ/dL per cylinder (+1 for AC and DF, −1 for KL)."""
         return self._sign.copy()
 
+    def cosine_law_terms(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``(p² + q², 2pq, sign, offset)`` per cylinder (m², m², 1, rad), copies: the angle
+        of a (clipped) length ``x`` is ``sign·acos((p² + q² − x²)/(2pq)) + offset``, as
+        :meth:`to_angles` computes it."""
+        return self._pq2.copy(), self._2pq.copy(), self._sign.copy(), self._offset.copy()
+
     def to_angles(self, length_m: ArrayLike) -> FloatArray:
         """Leg angles (rad) of the cylinder lengths (m), lengths clipped to the stroke."""
         x = np.clip(np.asarray(length_m, dtype=float), self.length_min, self.length_max)

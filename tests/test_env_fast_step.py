@@ -17,6 +17,7 @@ import pytest
 from gymnasium import spaces
 
 import swcf_env  # noqa: F401  (registers the envs)
+from swcf_env import fast_step
 from swcf_env.env import CONTACT_THRESHOLD_N, ActionBox
 from swcf_env.params import ASSUMPTIONS
 from swcf_env.task import RewardWeights, reward_terms
@@ -59,11 +60,17 @@ def _reference_obs(u) -> np.ndarray:  # noqa: ANN001 - the unwrapped SWCFEnv
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{}, {"action_mode": "valve", "privileged": True}, {"terrain": "forest"}],
-    ids=["stroke", "valve-privileged", "forest"],
-)
-def test_observation_is_the_plain_computation(kwargs: dict) -> None:
-    """Over a random-action episode, obs == the observation built plainly, bit for bit."""
+    [
+        {}, {"action_mode": "valve", "privileged": True}, {"terrain": "forest"},
+        {"python": True}, {"action_mode": "valve", "privileged": True, "python": True},
+    ],
+    ids=["stroke", "valve-privileged", "forest", "stroke-python", "valve-privileged-python"],
+)  # fmt: skip
+def test_observation_is_the_plain_computation(kwargs: dict, monkeypatch) -> None:  # noqa: ANN001
+    """Over a random-action episode, obs == the observation built plainly, bit for bit:
+    with the compiled observation (swcf_env.fast_step, numba) and without it."""
+    if kwargs.pop("python", False):
+        monkeypatch.setattr(fast_step, "_KERNELS", False)
     env_id = "SWCF-Forest-v0" if kwargs.pop("terrain", None) == "forest" else "SWCF-v0"
     e = gym.make(env_id, **kwargs)
     u = e.unwrapped
@@ -159,11 +166,19 @@ def test_validate_fast_path_rejects_non_finite_anywhere(env: gym.Env, pos: int, 
         env.unwrapped._validate_action(a)
 
 
-def test_stroke_action_equals_array_expressions(env: gym.Env) -> None:
-    """The float loop of _apply_action gives the targets and servo commands of the numpy
-    expressions it replaces."""
+@pytest.mark.parametrize("compiled", [False, True], ids=["python", "numba"])
+def test_stroke_action_equals_array_expressions(env: gym.Env, compiled: bool, monkeypatch) -> None:  # noqa: ANN001
+    """_apply_action (the float loop, or its compiled twin in swcf_env.fast_step) gives
+    the targets and servo commands of the numpy expressions it replaces: the Python loop
+    bit for bit; the compiled one to 1e-15 rad in the angle (libm's acos against numpy's
+    arccos differ in the last bit), and its command bit for bit from its own angle."""
+    if compiled and fast_step.kernels() is None:
+        pytest.skip("numba not installed (optional)")
+    if not compiled:
+        monkeypatch.setattr(fast_step, "_KERNELS", False)
     u = env.unwrapped
     u.reset(seed=2)
+    assert (u._fk_stroke is not None) == compiled
     p = u.physics
     rng = np.random.default_rng(2)
     lo, hi, mid = p.stroke_min, p.stroke_max, u._reset_lengths
@@ -173,12 +188,16 @@ def test_stroke_action_equals_array_expressions(env: gym.Env) -> None:
         u._apply_action(a)
         target = np.where(a >= 0, mid + a * (hi - mid), mid + a * (mid - lo))
         want_angle = p.lengths_to_angles(target)
-        np.testing.assert_array_equal(p.target_angle, want_angle)
-        err = (want_angle - p.leg_angles()) * p.ke * p.direction
+        if compiled:
+            np.testing.assert_allclose(p.target_angle, want_angle, rtol=0, atol=1e-15)
+        else:
+            np.testing.assert_array_equal(p.target_angle, want_angle)
+        err = (p.target_angle - p.leg_angles()) * p.ke * p.direction
         np.testing.assert_array_equal(
             np.array(u._last_command), np.clip(err / p.voltage_limit, -1.0, 1.0)
         )
         p.advance(5, "stroke")
+    u.reset(seed=2)  # leave the shared env bound to the default path
 
 
 def test_effort_term_equals_numpy_mean_of_squares() -> None:

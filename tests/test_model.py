@@ -327,3 +327,53 @@ def test_chassis_com_sits_where_assumed_near_the_middle_axle(flat):
         for b in np.linspace(lo3, hi3, 9)
     )
     assert rearmost < com_x
+
+
+def _contacts(d: mujoco.MjData) -> dict[str, np.ndarray]:
+    c = d.contact
+    return {k: np.array(getattr(c, k)) for k in
+            ("geom", "dim", "dist", "pos", "frame", "friction", "solref", "solimp", "mu")}  # fmt: skip
+
+
+def test_explicit_pairs_give_the_broad_phase_contacts(monkeypatch):
+    """The env's model lists its collision pairs explicitly (no broad phase); driving
+    into the 300 mm step under random cylinder commands for 1.6 s, it has the broad-phase
+    model's contacts — same geoms in the same order, same parameters — and the same
+    trajectory, substep block by substep block."""
+    from swcf_env import physics as phys
+
+    terrain = StepTerrain(obstacle_height=0.3)
+    fast = phys.ChassisPhysics(terrain, frame_skip=20, backend="reference")
+    monkeypatch.setattr(
+        phys, "build_model", lambda *a, **k: builder.build_model(*a, explicit_pairs=False, **k)
+    )
+    broad = phys.ChassisPhysics(terrain, frame_skip=20, backend="reference")
+    assert fast.model.npair > 0 and not fast.model.geom_contype.any()
+    assert broad.model.npair == 0 and broad.model.geom_contype.any()
+    rng = np.random.default_rng(5)
+    for p in (fast, broad):
+        p.reset(settle_s=0.05)
+    seen_step = False
+    for _ in range(80):
+        target = np.clip(fast.target_angle + rng.uniform(-0.05, 0.05, 6), fast.angle_min,
+                         fast.angle_max)  # fmt: skip
+        for p in (fast, broad):
+            p.target_angle[:] = target
+            p.wheel_speed_cmd[:] = 6.0
+            p.advance(20, "stroke")
+        assert fast.data.ncon == broad.data.ncon
+        a, b = _contacts(fast.data), _contacts(broad.data)
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+        np.testing.assert_array_equal(fast.data.qpos, broad.data.qpos)
+        seen_step = seen_step or bool(np.any(a["geom"] == fast.handles.terrain_geom_ids[1]))
+    assert seen_step  # the wheels reached the step: its face/top contacts were compared
+
+
+def test_explicit_pairs_only_for_few_candidates():
+    """Flat ground and the step get explicit pairs; a forest's many obstacles keep the
+    broad phase (more than MAX_EXPLICIT_PAIRS candidates)."""
+    flat = builder.build_model()
+    forest = builder.build_model(ForestTerrain.generate(np.random.default_rng(0)))
+    assert 0 < flat.npair <= builder.MAX_EXPLICIT_PAIRS
+    assert forest.npair == 0 and forest.geom_contype.any()

@@ -558,6 +558,87 @@ def _place_payload(spec: mujoco.MjSpec, a: Assumptions) -> None:
     geom.pos = [x, geom.pos[1], geom.pos[2]]
 
 
+MAX_EXPLICIT_PAIRS = 64
+"""Most geom pairs :func:`use_explicit_pairs` lists explicitly (the step terrain has 44,
+flat ground 22; a forest's many obstacle geoms stay with the broad phase)."""
+
+
+def _mixed_pair_params(g1: mujoco.MjsGeom, g2: mujoco.MjsGeom) -> dict:
+    """Contact parameters MuJoCo's dynamic collision gives geoms ``g1``, ``g2``: those of
+    the higher ``priority``; at equal priority the larger condim, the larger friction
+    per entry, and solref/solimp mixed by ``solmix`` weights (direct solrefs: the
+    smaller), as ``mj_collision`` mixes them."""
+    if g1.priority != g2.priority:
+        w = g1 if g1.priority > g2.priority else g2
+        condim, fr = w.condim, list(w.friction)
+        solref, solimp = list(w.solref), list(w.solimp)
+    else:
+        condim = max(g1.condim, g2.condim)
+        fr = [max(a, b) for a, b in zip(g1.friction, g2.friction, strict=True)]
+        s1, s2, tiny = g1.solmix, g2.solmix, 1e-15  # mjMINVAL
+        if s1 >= tiny and s2 >= tiny:
+            mix = s1 / (s1 + s2)
+        elif s1 < tiny and s2 < tiny:
+            mix = 0.5
+        else:
+            mix = 0.0 if s1 < tiny else 1.0
+        r1, r2 = list(g1.solref), list(g2.solref)
+        if r1[0] > 0 and r2[0] > 0:  # standard (timeconst, dampratio): mixed
+            solref = [mix * a + (1 - mix) * b for a, b in zip(r1, r2, strict=True)]
+        else:  # direct (−stiffness, −damping): the smaller
+            solref = [min(a, b) for a, b in zip(r1, r2, strict=True)]
+        solimp = [mix * a + (1 - mix) * b for a, b in zip(g1.solimp, g2.solimp, strict=True)]
+    return {
+        "condim": condim,
+        "friction": [fr[0], fr[0], fr[1], fr[2], fr[2]],
+        "solref": solref,
+        "solimp": solimp,
+        "margin": max(g1.margin, g2.margin),
+        "gap": max(g1.gap, g2.gap),
+    }
+
+
+def use_explicit_pairs(spec: mujoco.MjSpec, max_pairs: int = MAX_EXPLICIT_PAIRS) -> int:
+    """Replace the dynamic (broad-phase) collision of ``spec`` by explicit ``<pair>``s when
+    it has at most ``max_pairs`` candidate pairs; returns the number listed (0: unchanged).
+
+    The pairs are the ones the broad phase would test — ``contype``/``conaffinity``
+    bits match, different bodies, not parent and child unless one is the world — in
+    its order (by body pair, then geom), with the parameters it would mix
+    (:func:`_mixed_pair_params`); every geom's ``contype``/``conaffinity`` is then 0.
+    The contacts, and so the trajectory, are the same (tests/test_model.py compares
+    them along an episode); ``mj_step`` saves the broad phase, ≈ 4 % of its time here.
+    """
+    m = spec.compile()
+    geoms = list(spec.geoms)
+    ids = [g.id for g in geoms]
+    by_id = dict(zip(ids, geoms, strict=True))
+    body, parent = m.geom_bodyid, m.body_parentid
+    ct, ca = m.geom_contype, m.geom_conaffinity
+    pairs = []
+    for i in range(m.ngeom):
+        for j in range(i + 1, m.ngeom):
+            bi, bj = int(body[i]), int(body[j])
+            if not (ct[i] & ca[j] or ct[j] & ca[i]) or bi == bj:
+                continue
+            if (parent[bi] == bj and bj != 0) or (parent[bj] == bi and bi != 0):
+                continue
+            pairs.append((min(bi, bj), max(bi, bj), i, j))
+    if not pairs or len(pairs) > max_pairs:
+        return 0
+    pairs.sort()
+    for _, _, i, j in pairs:
+        g1, g2 = by_id[i], by_id[j]
+        pair = spec.add_pair()
+        pair.name = f"pair_{g1.name}_{g2.name}"
+        pair.geomname1, pair.geomname2 = g1.name, g2.name
+        for key, value in _mixed_pair_params(g1, g2).items():
+            setattr(pair, key, value)
+    for g in geoms:
+        g.contype = g.conaffinity = 0
+    return len(pairs)
+
+
 def build_model(
     terrain: Terrain | None = None,
     geometry: Geometry = GEOMETRY,
@@ -565,9 +646,15 @@ def build_model(
     *,
     tyre: str | None = None,
     timestep: float | None = None,
+    explicit_pairs: bool = True,
 ) -> mujoco.MjModel:
-    """Compiled :class:`mujoco.MjModel` of :func:`build_spec`."""
-    return build_spec(terrain, geometry, assumptions, tyre=tyre, timestep=timestep).compile()
+    """Compiled :class:`mujoco.MjModel` of :func:`build_spec`; with ``explicit_pairs``
+    (default) the collision pairs are listed explicitly where there are few
+    (:func:`use_explicit_pairs`: the same contacts, a cheaper ``mj_step``)."""
+    spec = build_spec(terrain, geometry, assumptions, tyre=tyre, timestep=timestep)
+    if explicit_pairs:
+        use_explicit_pairs(spec)
+    return spec.compile()
 
 
 def to_xml(

@@ -123,6 +123,7 @@ class ChassisHandles:
         # (ngeom, ngeom) table: True where a geom pair is chassis–terrain, either order
         ch, te = self._is_chassis, self._is_terrain
         self._bad_pair = (ch[:, None] & te[None, :]) | (te[:, None] & ch[None, :])
+        self._bad_rows = self._bad_pair.tolist()  # nested lists: per-contact lookups
 
     # ------------------------------------------------------------------ readers
     def cylinder_lengths(self, data: mujoco.MjData) -> NDArray[np.float64]:
@@ -161,11 +162,10 @@ class ChassisHandles:
     def body_terrain_contact(self, model: mujoco.MjModel, data: mujoco.MjData) -> bool:
         """True if any frame/leg collision geom touches a terrain geom (wheels excluded)."""
         del model
-        n = data.ncon
-        if n == 0:
+        if data.ncon == 0:
             return False
-        g = data.contact.geom[:n]
-        return bool(self._bad_pair[g[:, 0], g[:, 1]].any())
+        bad = self._bad_rows  # a Python loop over the few contacts beats fancy indexing
+        return any(bad[a][b] for a, b in data.contact.geom.tolist())
 
     # ------------------------------------------------------------------ writers
     def set_initial_pose(

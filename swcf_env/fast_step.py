@@ -1,0 +1,150 @@
+"""Compiled per-step helpers of the env layer: the stroke-action map and the observation.
+
+:class:`swcf_env.env.SWCFEnv` spends most of its non-physics time per control step on two
+jobs: turning a stroke action into target angles and servo commands
+(:meth:`SWCFEnv._apply_action`), and assembling the observation (:meth:`SWCFEnv._get_obs`).
+With numba installed both run as one compiled call each; the functions here do the same
+floating-point operations in the same order as the plain-Python/numpy code they replace
+(no fast-math): the observation is bit for bit the same, the target angles agree to
+1e-15 rad (libm's ``acos`` and numpy's ``arccos`` can differ in the last bit) —
+tests/test_env_fast_step.py compares both with the plain expressions on random episodes.
+
+Without numba (or with ``SWCF_NUMBA=0``) :func:`kernels` returns ``None`` and the env keeps
+its Python path. Units: SI (m, rad, s, N).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any, NamedTuple
+
+import numpy as np
+
+
+def stroke_command(
+    a: np.ndarray,
+    mid: np.ndarray,
+    up: np.ndarray,
+    down: np.ndarray,
+    lmin: np.ndarray,
+    lmax: np.ndarray,
+    pq2: np.ndarray,
+    twopq: np.ndarray,
+    sign: np.ndarray,
+    offset: np.ndarray,
+    qpos: np.ndarray,
+    leg_qpos: np.ndarray,
+    ke: np.ndarray,
+    direction: np.ndarray,
+    vlim: float,
+    target_angle: np.ndarray,
+    command: np.ndarray,
+) -> None:
+    """Stroke actions ``a`` (six, in [−1, 1]) → ``target_angle`` (rad) and the servo's
+    normalised ``command``, written in place.
+
+    Per cylinder: target length ``mid + a·up`` (a ≥ 0) or ``mid + a·down`` (m), clipped to
+    ``[lmin, lmax]``; the cosine law ``sign·acos((pq2 − x²)/twopq) + offset``
+    (:meth:`swcf_env.kinematics.CylinderMap.to_angles`); the command
+    ``clip((target − θ)·K_e·s / vlim, −1, 1)`` with θ = ``qpos[leg_qpos]``."""
+    for k in range(6):
+        x = a[k]
+        t = mid[k] + x * up[k] if x >= 0 else mid[k] + x * down[k]
+        xc = min(max(t, lmin[k]), lmax[k])  # np.clip = minimum(maximum(x, lo), hi)
+        ang = sign[k] * math.acos((pq2[k] - xc * xc) / twopq[k]) + offset[k]
+        target_angle[k] = ang
+        e = (ang - qpos[leg_qpos[k]]) * ke[k] * direction[k] / vlim
+        command[k] = 1.0 if e > 1.0 else (-1.0 if e < -1.0 else e)
+
+
+def observe_step_terrain(
+    obs: np.ndarray,
+    ten_len: np.ndarray,
+    ten_vel: np.ndarray,
+    qpos: np.ndarray,
+    leg_qpos: np.ndarray,
+    qvel: np.ndarray,
+    lateral_dof: int,
+    xmat: np.ndarray,
+    base: np.ndarray,
+    vel6: np.ndarray,
+    forces: np.ndarray,
+    threshold: float,
+    offsets: np.ndarray,
+    profile_start: float,
+    face_x: float,
+    top_length: float,
+    width: float,
+    height: float,
+) -> tuple[float, float, float]:
+    """Write observation entries 0 … 36 + len(offsets) on a step terrain; return the
+    frame's (roll, pitch, yaw), rad.
+
+    The same quantities and operations as :meth:`swcf_env.env.SWCFEnv._get_obs`:
+    cylinder lengths and rates, leg angles, roll, pitch (ZYX from the frame's rotation
+    ``xmat``, row-major), the roll/pitch rates ``qvel[lateral_dof : lateral_dof + 2]``,
+    base height above the ground under it, forward speed (``vel6``: the base site's
+    world [angular, linear] velocity, rotated by yaw), contact flags, wheel forces (N)
+    and the terrain profile ahead (:meth:`swcf_env.terrain.StepTerrain.heights`)."""
+    roll = math.atan2(xmat[7], xmat[8])
+    pitch = math.asin(max(-1.0, min(1.0, -xmat[6])))
+    yaw = math.atan2(xmat[3], xmat[0])
+    c = math.cos(yaw)
+    sn = math.sin(yaw)
+    bx = base[0]
+    by = base[1]
+    lo = face_x
+    hi = face_x + top_length
+    half = 0.5 * width
+    # the ground under the base origin, as StepTerrain.heights computes it
+    ground = height if (lo <= bx <= hi and abs(by) <= half) else 0.0
+    for k in range(6):
+        obs[k] = ten_len[k]
+        obs[6 + k] = ten_vel[k]
+        obs[12 + k] = qpos[leg_qpos[k]]
+        f = forces[k]
+        obs[24 + k] = 1.0 if f > threshold else 0.0
+        obs[30 + k] = f
+    obs[18] = roll
+    obs[19] = pitch
+    obs[20] = qvel[lateral_dof]
+    obs[21] = qvel[lateral_dof + 1]
+    obs[22] = base[2] - ground
+    obs[23] = vel6[3] * c + vel6[4] * sn
+    x0 = bx + profile_start * c
+    y0 = by + profile_start * sn
+    for k in range(offsets.shape[0]):
+        x = offsets[k] * c + x0
+        y = offsets[k] * sn + y0
+        h = height if (lo <= x <= hi and abs(y) <= half) else 0.0
+        obs[36 + k] = h - ground
+    return roll, pitch, yaw
+
+
+class Kernels(NamedTuple):
+    """The compiled helpers (numba dispatchers with this module's signatures)."""
+
+    stroke_command: Any
+    observe_step_terrain: Any
+
+
+_KERNELS: Kernels | None | bool = None
+
+
+def kernels() -> Kernels | None:
+    """The numba-compiled :func:`stroke_command` and :func:`observe_step_terrain`, or
+    ``None`` without numba or with ``SWCF_NUMBA=0`` (compiled once per process, cached on
+    disk by numba)."""
+    global _KERNELS
+    if _KERNELS is None:
+        _KERNELS = False
+        if os.environ.get("SWCF_NUMBA", "1") != "0":
+            try:
+                import numba
+
+                jit = numba.njit(cache=True)
+                _KERNELS = Kernels(jit(stroke_command), jit(observe_step_terrain))
+            except Exception:  # noqa: BLE001 - optional accelerator: any failure → Python
+                _KERNELS = False
+    return _KERNELS or None
