@@ -331,8 +331,8 @@ def test_chassis_com_sits_where_assumed_near_the_middle_axle(flat):
 
 def _contacts(d: mujoco.MjData) -> dict[str, np.ndarray]:
     c = d.contact
-    return {k: np.array(getattr(c, k)) for k in
-            ("geom", "dim", "dist", "pos", "frame", "friction", "solref", "solimp", "mu")}  # fmt: skip
+    keys = ("geom", "dim", "dist", "pos", "frame", "friction", "solref", "solimp", "mu")
+    return {k: np.array(getattr(c, k)) for k in keys}
 
 
 def test_explicit_pairs_give_the_broad_phase_contacts(monkeypatch):
