@@ -244,3 +244,35 @@ def test_action_box_samples_what_box_samples() -> None:
             a, b = fast.sample(), ref.sample()
             assert a.dtype == b.dtype == np.float32
             np.testing.assert_array_equal(a, b)
+
+
+def test_success_check_equals_all_on_top(env: gym.Env) -> None:
+    """On the step terrain the float loop of _is_success says what
+    StepTerrain.all_on_top says, on wheel positions around the goal, the step's far end,
+    its lateral edges and the height bound."""
+    u = env.unwrapped
+    u.reset(seed=0)
+    t = u._terrain
+    r = ASSUMPTIONS.wheel_radius
+    rng = np.random.default_rng(7)
+    d = u.data
+    ids = u._wheel_site_ids
+    saved = d.site_xpos.copy()
+    seen = set()
+    try:
+        for k in range(600):
+            w = saved[ids].copy()
+            w[:, 0] = rng.uniform(t.goal_x - 0.05, t.face_x + t.top_length + 0.3, 6)
+            w[:, 1] = rng.uniform(-0.55, 0.55, 6) * t.width
+            w[:, 2] = t.obstacle_height + r + rng.uniform(-0.02, 0.07, 6)
+            if k % 3 == 0:  # all on the top, near the height bound
+                w[:, 0] = rng.uniform(t.goal_x, t.face_x + t.top_length, 6)
+                w[:, 1] = rng.uniform(-0.45, 0.45, 6) * t.width
+                w[:, 2] = t.obstacle_height + r + 0.05 * rng.choice([0.0, 1.0, 1.0 + 1e-12], 6)
+            d.site_xpos[ids] = w
+            want = t.all_on_top(w, r)
+            assert u._is_success((0.0, 0.0, 0.0)) == want
+            seen.add(want)
+    finally:
+        d.site_xpos[:] = saved
+    assert seen == {True, False}  # both outcomes exercised
