@@ -16,10 +16,11 @@ its Python path. Units: SI (m, rad, s, N).
 from __future__ import annotations
 
 import math
-import os
 from typing import Any, NamedTuple
 
 import numpy as np
+
+from swcf_env._numba import jit_all
 
 
 def stroke_command(
@@ -138,13 +139,6 @@ def kernels() -> Kernels | None:
     disk by numba)."""
     global _KERNELS
     if _KERNELS is None:
-        _KERNELS = False
-        if os.environ.get("SWCF_NUMBA", "1") != "0":
-            try:
-                import numba
-
-                jit = numba.njit(cache=True)
-                _KERNELS = Kernels(jit(stroke_command), jit(observe_step_terrain))
-            except Exception:  # noqa: BLE001 - optional accelerator: any failure → Python
-                _KERNELS = False
+        compiled = jit_all(stroke_command, observe_step_terrain)
+        _KERNELS = Kernels(*compiled) if compiled is not None else False
     return _KERNELS or None

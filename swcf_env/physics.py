@@ -39,6 +39,7 @@ import mujoco
 import numpy as np
 
 from swcf_env import kinematics as kin
+from swcf_env._numba import enabled as numba_enabled
 from swcf_env.hydraulics.bank import CylinderBank
 from swcf_env.hydraulics.transfer import amplifier_gain
 from swcf_env.model.builder import build_model
@@ -666,7 +667,7 @@ def fused_kernel() -> tuple[object, int] | None:
     global _FUSED, _call_mj_step
     if _FUSED is None:
         _FUSED = False
-        if os.environ.get("SWCF_NUMBA", "1") != "0":
+        if numba_enabled():
             try:
                 _FUSED = _compile_fused()
             except Exception:  # noqa: BLE001 - optional accelerator: any failure → Python

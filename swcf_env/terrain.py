@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from swcf_env._numba import jit_all
 from swcf_env.kinematics import front_wheel_center, initial_pose
 from swcf_env.params import ASSUMPTIONS, DEG, GEOMETRY
 
@@ -501,65 +502,211 @@ class ForestTerrain(Terrain):
             _terrain_contact(g)
 
     # --- analytic heights ------------------------------------------------------
-    def heights(self, x: ArrayLike, y: ArrayLike) -> FloatArray:
-        """Upper envelope (m) of ground (0) and all elements at world points ``(x, y)``."""
-        xa, ya = _as_points(x, y)
-        shape = xa.shape
-        px = xa.reshape(-1, 1)
-        py = ya.reshape(-1, 1)
-        h = np.zeros(px.shape[0])
-        neg = -np.inf
-        if len(self.boxes):
-            b = self.boxes
-            c, s = np.cos(b[:, 6]), np.sin(b[:, 6])
-            dx, dy = px - b[:, 0], py - b[:, 1]
-            lx = dx * c + dy * s
-            ly = -dx * s + dy * c
-            inside = (np.abs(lx) <= b[:, 3]) & (np.abs(ly) <= b[:, 4])
-            h = np.maximum(h, np.where(inside, b[:, 2] + b[:, 5], neg).max(axis=1))
-        if len(self.stumps):
-            st = self.stumps
-            inside = (px - st[:, 0]) ** 2 + (py - st[:, 1]) ** 2 <= st[:, 2] ** 2
-            h = np.maximum(h, np.where(inside, st[:, 3], neg).max(axis=1))
-        if len(self.logs):
-            lg = self.logs
-            c, s = np.cos(lg[:, 5]), np.sin(lg[:, 5])
-            dx, dy = px - lg[:, 0], py - lg[:, 1]
-            d = dx * c + dy * s  # horizontal distance perpendicular to the axis
-            along = -dx * s + dy * c
-            r2 = lg[:, 3] ** 2 - d * d
-            inside = (r2 >= 0.0) & (np.abs(along) <= lg[:, 4])
-            top = lg[:, 2] + np.sqrt(np.where(inside, r2, 0.0))
-            h = np.maximum(h, np.where(inside, top, neg).max(axis=1))
-        if len(self.ramps):
-            h = np.maximum(h, self._ramp_heights(px[:, 0], py[:, 0]))
-        return h.reshape(shape)
-
-    def _ramp_heights(self, px: FloatArray, py: FloatArray) -> FloatArray:
-        """Upper envelope of the pitched boxes: the highest edge of each box's
-        x-z rectangle crossing the vertical line at ``px``."""
-        rp = self.ramps
+    def _prepared(self) -> _ForestArrays:
+        """Per-element constants of :meth:`heights`, made once: each element's world-x
+        interval ``(lo, hi)`` (m) outside of which it has no height — boxes and logs
+        within their half-diagonal of the centre, stumps within their radius, ramps
+        between their corners, widened by 1e-9 m against rounding — the cosines and
+        sines of the yaws, and the ramps' x-z corners."""
+        cached = self.__dict__.get("_prep")
+        if cached is not None:
+            return cached
+        eps = 1e-9
+        b, st, lg, rp = self.boxes, self.stumps, self.logs, self.ramps
+        rb = np.hypot(b[:, 3], b[:, 4]) + eps
+        rl = np.hypot(lg[:, 3], lg[:, 4]) + eps
         c, s = np.cos(rp[:, 6]), np.sin(rp[:, 6])
         hx, hz = rp[:, 3], rp[:, 5]
         # corners in world x-z: rotation about +y by pitch maps (u, w) -> (u c + w s, -u s + w c)
-        corners = []
-        for su, sw in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
+        corners = np.empty((rp.shape[0], 4, 2))
+        for k, (su, sw) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -1))):
             u, w = su * hx, sw * hz
-            corners.append((rp[:, 0] + u * c + w * s, rp[:, 2] - u * s + w * c))
-        best = np.full((px.shape[0], rp.shape[0]), -np.inf)
-        x_pts = px[:, None]
-        for k in range(4):
-            (xa, za), (xb, zb) = corners[k], corners[(k + 1) % 4]
-            lo, hi = np.minimum(xa, xb), np.maximum(xa, xb)
-            span = xb - xa
-            safe = np.where(np.abs(span) > 1e-12, span, 1.0)
-            t = (x_pts - xa) / safe
-            z = za + t * (zb - za)
-            ok = (x_pts >= lo) & (x_pts <= hi) & (np.abs(span) > 1e-12)
-            best = np.maximum(best, np.where(ok, z, -np.inf))
-        in_y = np.abs(py[:, None] - rp[:, 1]) <= rp[:, 4]
-        return np.where(in_y, best, -np.inf).max(axis=1)
+            corners[:, k, 0] = rp[:, 0] + u * c + w * s
+            corners[:, k, 1] = rp[:, 2] - u * s + w * c
+        reach = np.abs(hx * c) + np.abs(hz * s) + eps
+        out = _ForestArrays(
+            bounds=(
+                (b[:, 0] - rb, b[:, 0] + rb),
+                (st[:, 0] - st[:, 2] - eps, st[:, 0] + st[:, 2] + eps),
+                (lg[:, 0] - rl, lg[:, 0] + rl),
+                (rp[:, 0] - reach, rp[:, 0] + reach),
+            ),
+            box_cs=np.stack([np.cos(b[:, 6]), np.sin(b[:, 6])], axis=1),
+            log_cs=np.stack([np.cos(lg[:, 5]), np.sin(lg[:, 5])], axis=1),
+            ramp_corners=corners,
+        )
+        object.__setattr__(self, "_prep", out)  # frozen dataclass: a cache, not a field
+        return out
+
+    def heights(self, x: ArrayLike, y: ArrayLike) -> FloatArray:
+        """Upper envelope (m) of ground (0) and all elements at world points ``(x, y)``.
+
+        Only the elements whose x-interval (:meth:`_x_bounds`) meets the points' x-range
+        are evaluated; the others are −inf at every point, so the envelope is the same
+        (tests/test_terrain.py compares it with ``cull=False`` evaluation)."""
+        return self._heights(x, y, cull=True)
+
+    def _heights(self, x: ArrayLike, y: ArrayLike, cull: bool) -> FloatArray:
+        """:meth:`heights`, over the elements near the points (``cull``) or all of them;
+        compiled (:func:`_forest_heights`) with numba, numpy otherwise."""
+        xa, ya = _as_points(x, y)
+        shape = xa.shape
+        px = xa.reshape(-1)
+        py = ya.reshape(-1)
+        if px.shape[0] == 0:
+            return np.zeros(shape)
+        prep = self._prepared()
+        boxes, stumps, logs, ramps = self.boxes, self.stumps, self.logs, self.ramps
+        bcs, lcs, corners = prep.box_cs, prep.log_cs, prep.ramp_corners
+        if cull:
+            x_lo, x_hi = float(px.min()), float(px.max())
+            (bl, bh), (sl, sh), (ll, lh), (rl, rh) = prep.bounds
+            kb = (bh >= x_lo) & (bl <= x_hi)
+            kl = (lh >= x_lo) & (ll <= x_hi)
+            kr = (rh >= x_lo) & (rl <= x_hi)
+            boxes, bcs = boxes[kb], bcs[kb]
+            stumps = stumps[(sh >= x_lo) & (sl <= x_hi)]
+            logs, lcs = logs[kl], lcs[kl]
+            ramps, corners = ramps[kr], corners[kr]
+        compiled = _forest_kernel()
+        if compiled is not None:
+            h = np.zeros(px.shape[0])
+            compiled(np.ascontiguousarray(px), np.ascontiguousarray(py), boxes, bcs, stumps,
+                     logs, lcs, ramps, corners, h)  # fmt: skip
+            return h.reshape(shape)
+        return _forest_heights_numpy(px, py, boxes, bcs, stumps, logs, lcs, ramps, corners).reshape(
+            shape
+        )
 
     def n_geoms(self) -> int:
         """Number of geoms :meth:`add_to_spec` adds (ground plane included)."""
         return 1 + len(self.boxes) + len(self.ramps) + len(self.logs) + len(self.stumps)
+
+
+@dataclass(frozen=True)
+class _ForestArrays:
+    """Constants of :meth:`ForestTerrain.heights` (see :meth:`ForestTerrain._prepared`)."""
+
+    bounds: tuple[tuple[FloatArray, FloatArray], ...]
+    box_cs: FloatArray
+    log_cs: FloatArray
+    ramp_corners: FloatArray
+
+
+def _forest_heights_numpy(
+    px: FloatArray,
+    py: FloatArray,
+    boxes: FloatArray,
+    box_cs: FloatArray,
+    stumps: FloatArray,
+    logs: FloatArray,
+    log_cs: FloatArray,
+    ramps: FloatArray,
+    corners: FloatArray,
+) -> FloatArray:
+    """Upper envelope (m) of ground (0) and the given elements at the points ``(px, py)``
+    (1-D), vectorised over points × elements (the reference for :func:`_forest_heights`)."""
+    px2, py2 = px[:, None], py[:, None]
+    h = np.zeros(px.shape[0])
+    neg = -np.inf
+    if len(boxes):
+        b, c, s = boxes, box_cs[:, 0], box_cs[:, 1]
+        dx, dy = px2 - b[:, 0], py2 - b[:, 1]
+        lx = dx * c + dy * s
+        ly = -dx * s + dy * c
+        inside = (np.abs(lx) <= b[:, 3]) & (np.abs(ly) <= b[:, 4])
+        h = np.maximum(h, np.where(inside, b[:, 2] + b[:, 5], neg).max(axis=1))
+    if len(stumps):
+        st = stumps
+        inside = (px2 - st[:, 0]) ** 2 + (py2 - st[:, 1]) ** 2 <= st[:, 2] ** 2
+        h = np.maximum(h, np.where(inside, st[:, 3], neg).max(axis=1))
+    if len(logs):
+        lg, c, s = logs, log_cs[:, 0], log_cs[:, 1]
+        dx, dy = px2 - lg[:, 0], py2 - lg[:, 1]
+        d = dx * c + dy * s  # horizontal distance perpendicular to the axis
+        along = -dx * s + dy * c
+        r2 = lg[:, 3] ** 2 - d * d
+        inside = (r2 >= 0.0) & (np.abs(along) <= lg[:, 4])
+        top = lg[:, 2] + np.sqrt(np.where(inside, r2, 0.0))
+        h = np.maximum(h, np.where(inside, top, neg).max(axis=1))
+    if len(ramps):
+        # the highest edge of each pitched box's x-z rectangle crossing the line x = px
+        best = np.full((px.shape[0], ramps.shape[0]), -np.inf)
+        for k in range(4):
+            xa, za = corners[:, k, 0], corners[:, k, 1]
+            xb, zb = corners[:, (k + 1) % 4, 0], corners[:, (k + 1) % 4, 1]
+            lo, hi = np.minimum(xa, xb), np.maximum(xa, xb)
+            span = xb - xa
+            safe = np.where(np.abs(span) > 1e-12, span, 1.0)
+            t = (px2 - xa) / safe
+            z = za + t * (zb - za)
+            ok = (px2 >= lo) & (px2 <= hi) & (np.abs(span) > 1e-12)
+            best = np.maximum(best, np.where(ok, z, -np.inf))
+        in_y = np.abs(py2 - ramps[:, 1]) <= ramps[:, 4]
+        h = np.maximum(h, np.where(in_y, best, -np.inf).max(axis=1))
+    return h
+
+
+def _forest_heights(
+    px: FloatArray,
+    py: FloatArray,
+    boxes: FloatArray,
+    box_cs: FloatArray,
+    stumps: FloatArray,
+    logs: FloatArray,
+    log_cs: FloatArray,
+    ramps: FloatArray,
+    corners: FloatArray,
+    h: FloatArray,
+) -> None:
+    """:func:`_forest_heights_numpy` as loops (compiled by numba), the same floating-point
+    operations per point and element; writes the heights into ``h`` (zeros on entry)."""
+    for i in range(px.shape[0]):
+        x = px[i]
+        y = py[i]
+        top = h[i]
+        for j in range(boxes.shape[0]):
+            dx = x - boxes[j, 0]
+            dy = y - boxes[j, 1]
+            c = box_cs[j, 0]
+            s = box_cs[j, 1]
+            if abs(dx * c + dy * s) <= boxes[j, 3] and abs(-dx * s + dy * c) <= boxes[j, 4]:
+                top = max(top, boxes[j, 2] + boxes[j, 5])
+        for j in range(stumps.shape[0]):
+            dx = x - stumps[j, 0]
+            dy = y - stumps[j, 1]
+            if dx * dx + dy * dy <= stumps[j, 2] * stumps[j, 2]:
+                top = max(top, stumps[j, 3])
+        for j in range(logs.shape[0]):
+            dx = x - logs[j, 0]
+            dy = y - logs[j, 1]
+            c = log_cs[j, 0]
+            s = log_cs[j, 1]
+            d = dx * c + dy * s
+            r2 = logs[j, 3] * logs[j, 3] - d * d
+            if r2 >= 0.0 and abs(-dx * s + dy * c) <= logs[j, 4]:
+                top = max(top, logs[j, 2] + math.sqrt(r2))
+        for j in range(ramps.shape[0]):
+            if not abs(y - ramps[j, 1]) <= ramps[j, 4]:
+                continue
+            for k in range(4):
+                xa = corners[j, k, 0]
+                za = corners[j, k, 1]
+                xb = corners[j, (k + 1) % 4, 0]
+                zb = corners[j, (k + 1) % 4, 1]
+                span = xb - xa
+                if abs(span) > 1e-12 and min(xa, xb) <= x <= max(xa, xb):
+                    top = max(top, za + (x - xa) / span * (zb - za))
+        h[i] = top
+
+
+_FOREST_KERNEL: object = None
+
+
+def _forest_kernel() -> object:
+    """The compiled :func:`_forest_heights` (``swcf_env._numba``), or ``None``."""
+    global _FOREST_KERNEL
+    if _FOREST_KERNEL is None:
+        compiled = jit_all(_forest_heights)
+        _FOREST_KERNEL = compiled[0] if compiled is not None else False
+    return _FOREST_KERNEL or None

@@ -19,6 +19,7 @@ from swcf_env.terrain import (
     ForestConfig,
     ForestTerrain,
     StepTerrain,
+    _forest_heights_numpy,
 )
 
 ONE_HOT = {
@@ -164,3 +165,35 @@ def test_flat_terrain_is_zero():
     t = FlatTerrain()
     np.testing.assert_array_equal(t.height_profile(0.0, 0.0, 1.0, 10, 0.5), 0.0)
     assert not t.all_on_top(np.zeros((6, 3)), 0.3)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_forest_culled_heights_equal_full_evaluation(seed):
+    """ForestTerrain.heights evaluates only the elements near the query's x-range, in a
+    compiled loop where numba is installed; on short windows (the env's profile), long
+    ones, single points and element edges it gives exactly what the numpy evaluation of
+    every element gives."""
+    t = ForestTerrain.generate(np.random.default_rng(seed))
+    prep = t._prepared()
+    assert len(t.boxes) + len(t.logs) + len(t.stumps) + len(t.ramps) > 10
+    rng = np.random.default_rng(100 + seed)
+    b, lg, st, rp = t.boxes, t.logs, t.stumps, t.ramps
+    edges = np.concatenate(
+        [b[:, 0] + b[:, 3], lg[:, 0] + lg[:, 3], st[:, 0] - st[:, 2], rp[:, 0] + rp[:, 3]]
+    )
+    hit = 0
+    for k in range(300):
+        x0 = rng.uniform(0.0, t.goal_x + 1.0)
+        n = int(rng.integers(1, 25))
+        span = rng.choice([0.0, 2.0, 10.0])
+        xs = x0 + np.sort(rng.uniform(0.0, span, n))
+        ys = rng.uniform(-1.5, 1.5, n)
+        if k % 4 == 0 and edges.size:
+            xs[0] = np.nextafter(rng.choice(edges), rng.choice([-np.inf, np.inf]))
+        got = t.heights(xs, ys)
+        np.testing.assert_array_equal(got, t._heights(xs, ys, cull=False))
+        full = _forest_heights_numpy(xs, ys, t.boxes, prep.box_cs, t.stumps, t.logs,
+                                     prep.log_cs, t.ramps, prep.ramp_corners)  # fmt: skip
+        np.testing.assert_array_equal(got, full)
+        hit += int(np.any(got > 0))
+    assert hit > 30  # many queries land on elements
