@@ -9,9 +9,9 @@ so each round measures the raw physics and the envs back to back and the ratios 
 formed per round):
 
 * ``raw_mj_step_per_s`` — plain ``mj_step`` of the SWCF-v0 model (same timestep), no
-  hydraulics and no env code: the chassis is settled by the env's reset, then the
-  cylinders hold their last force (constant ``ctrl`` plus the model's implicit velocity
-  bias) and the wheels are driven; the state is restored every 0.5 s of simulation.
+  hydraulics and no env code: ``mujoco.rollout`` replays, from the same states, the
+  substep controls that 11 s of random-action SWCF-v0 recorded (``.broad_phase``: the
+  same with the model's dynamic collision instead of its explicit contact pairs).
 * ``swcf_steps_per_s`` / ``swcf_realtime_factor`` — ``env.step`` with random actions,
   resets included, for SWCF-v0 stroke and valve mode and SWCF-Forest-v0;
   ``physics_efficiency`` = (simulated s per wall s of SWCF) / (that of raw mj_step).
@@ -22,7 +22,9 @@ formed per round):
   env and policy time separately.
 * ``ppo_fps_swcf`` / ``ppo_fps_ant`` — SB3 PPO, identical settings, 1 env, n_steps 2048.
 * ``vec_speedup_2envs`` — ``gym.make_vec(..., num_envs=2, vectorization_mode="async")``
-  env-steps/s over one env's; beside it, not instead of it,
+  env-steps/s over one env's; ``vec_async_parts_us`` splits its step into the workers'
+  ``env.step``, the dispatch to them and the collection of their results; beside it,
+  not instead of it,
   ``vec_speedup_2envs.swcf_vector``: :class:`swcf_env.vector.SWCFVectorEnv` (one sub-env
   in process, one worker, shared memory) over the same one-env rate.
 * ``pid_episode.physics_floor_s`` — the PID episode's recorded controls replayed by plain
@@ -62,6 +64,7 @@ TARGETS: dict[str, tuple[str, float, str]] = {
     "physics_efficiency": (">=", 0.7, "SWCF-v0 stroke sim-s/wall-s ÷ raw mj_step's"),
     "swcf_realtime_factor": (">=", 40.0, "SWCF-v0 stroke, one core"),
     "pid_episode_wall_s": ("<=", 0.4, "one 11 s PID crossing"),
+    "pid_episode_wall_s_2ms": ("<=", 0.4, "the same, physics_timestep=0.002 (option)"),
     "ppo_fps_ratio": (">=", 0.6, "ppo_fps_swcf ÷ ppo_fps_ant"),
     "vec_speedup_2envs": (">=", 1.6, "async 2 envs ÷ 1 env"),
 }
@@ -81,14 +84,20 @@ def summary(values: list[float]) -> dict[str, Any]:
 
 
 @contextlib.contextmanager
-def tyre_shape(tyre: str) -> Iterator[None]:
-    """Build models with ``tyre`` inside the block (patches :data:`builder.DEFAULT_TYRE`)."""
-    old = builder.DEFAULT_TYRE
-    builder.DEFAULT_TYRE = tyre
+def model_default(name: str, value: Any) -> Iterator[None]:
+    """Build models with ``builder.<name> = value`` inside the block (``DEFAULT_TYRE``,
+    ``DEFAULT_EXPLICIT_PAIRS``)."""
+    old = getattr(builder, name)
+    setattr(builder, name, value)
     try:
         yield
     finally:
-        builder.DEFAULT_TYRE = old
+        setattr(builder, name, old)
+
+
+def tyre_shape(tyre: str) -> contextlib.AbstractContextManager[None]:
+    """Build models with ``tyre`` inside the block (patches :data:`builder.DEFAULT_TYRE`)."""
+    return model_default("DEFAULT_TYRE", tyre)
 
 
 def machine_info() -> dict[str, Any]:
@@ -420,6 +429,46 @@ def vec_rates(seconds: float) -> tuple[float, float]:
     )
 
 
+class _StampStep(gym.Wrapper):
+    """Puts the worker's ``perf_counter`` at the start and end of ``env.step`` into the
+    info (``_t0``, ``_t1``, s): the clock is system-wide, so the parent can place the
+    worker's step inside its own ``step_async``/``step_wait``."""
+
+    def step(self, action: Any) -> tuple:
+        t0 = time.perf_counter()
+        out = self.env.step(action)
+        out[4]["_t0"], out[4]["_t1"] = t0, time.perf_counter()
+        return out
+
+
+def vec_async_parts_us(seconds: float) -> dict[str, float]:
+    """Where a ``make_vec(..., "async")`` step of 2 envs spends its time, µs (medians):
+    ``step`` (parent, ``step_async`` + ``step_wait``), ``worker_step`` (``env.step`` in
+    a worker), ``dispatch`` (parent's ``step_async`` start → the later worker's start:
+    pickling, pipe, wake-up) and ``collect`` (the later worker's end → ``step_wait``
+    returns: pickled results, wake-up, info merging, observation copy)."""
+    venv = gym.make_vec(
+        "swcf_env:SWCF-v0", num_envs=2, vectorization_mode="async", wrappers=[_StampStep]
+    )
+    venv.reset(seed=0)
+    venv.action_space.seed(0)
+    rows = []
+    t_end = time.perf_counter() + seconds
+    while time.perf_counter() < t_end or len(rows) < 20:
+        a = venv.action_space.sample()
+        s0 = time.perf_counter()
+        venv.step_async(a)
+        _, _, _, _, info = venv.step_wait()
+        s1 = time.perf_counter()
+        m0, m1 = info.get("__t0"), info.get("__t1")
+        if m0 is not None and m1 is not None and m0.all() and m1.all():  # no autoreset step
+            t0, t1 = info["_t0"], info["_t1"]
+            rows.append((s1 - s0, float(np.mean(t1 - t0)), t0.max() - s0, s1 - t1.max()))
+    venv.close()
+    med = np.median(np.asarray(rows), axis=0) * 1e6
+    return dict(zip(("step", "worker_step", "dispatch", "collect"), med.tolist(), strict=True))
+
+
 def swcf_vector_rate(seconds: float, num_envs: int = 2) -> float:
     """Env-steps/s of :class:`swcf_env.vector.SWCFVectorEnv` (sub-env 0 in this process,
     the other in a worker over shared memory), random actions, autoresets included."""
@@ -488,6 +537,8 @@ def run_suite(
             add(f"swcf_realtime_factor.{name}", rate * dt)
             raw = rawf if name == "forest" else raw1
             add(f"physics_efficiency.{name}", rate * dt / (raw * ASSUMPTIONS.timestep))
+        with model_default("DEFAULT_EXPLICIT_PAIRS", False):  # the broad phase instead
+            add("raw_mj_step_per_s.broad_phase", raw_mj_step_per_s(seconds))
         rate, dt = env_steps_per_s("SWCF-v0", seconds, backend="python")
         add("swcf_steps_per_s.stroke_python_loop", rate)
         add("physics_efficiency.stroke_python_loop", rate * dt / (raw1 * ASSUMPTIONS.timestep))
@@ -537,6 +588,8 @@ def run_suite(
         custom = swcf_vector_rate(seconds)
         add("vec_steps_per_s.2envs_swcf_vector", custom)
         add("vec_speedup_2envs.swcf_vector", custom / one)
+        for part, us in vec_async_parts_us(seconds).items():
+            add(f"vec_async_parts_us.{part}", us)
         p1 = independent_processes_rate(1, seconds)
         p2 = independent_processes_rate(2, seconds)
         add("independent_processes_speedup_2", p2 / p1)
@@ -561,6 +614,7 @@ def run_suite(
         "ant_v5_steps_per_s": med["ant_v5_steps_per_s"],
         "ant_v5_realtime_factor": med["ant_v5_realtime_factor"],
         "pid_episode_wall_s": pid_wall,
+        "pid_episode_wall_s_2ms": res["pid_episode_2ms"]["wall_s"]["median"],
         "ppo_fps_swcf": med["ppo_fps_swcf"],
         "ppo_fps_ant": med["ppo_fps_ant"],
         "ppo_fps_ratio": med["ppo_fps_ratio"],

@@ -558,6 +558,10 @@ def _place_payload(spec: mujoco.MjSpec, a: Assumptions) -> None:
     geom.pos = [x, geom.pos[1], geom.pos[2]]
 
 
+DEFAULT_EXPLICIT_PAIRS = True
+"""Whether models built without ``explicit_pairs=`` (the env's) list their collision
+pairs explicitly (:func:`use_explicit_pairs`); the benchmark switches it off to measure
+the broad phase."""
 MAX_EXPLICIT_PAIRS = 64
 """Most geom pairs :func:`use_explicit_pairs` lists explicitly (the step terrain has 44,
 flat ground 22; a forest's many obstacle geoms stay with the broad phase)."""
@@ -646,13 +650,14 @@ def build_model(
     *,
     tyre: str | None = None,
     timestep: float | None = None,
-    explicit_pairs: bool = True,
+    explicit_pairs: bool | None = None,
 ) -> mujoco.MjModel:
     """Compiled :class:`mujoco.MjModel` of :func:`build_spec`; with ``explicit_pairs``
-    (default) the collision pairs are listed explicitly where there are few
-    (:func:`use_explicit_pairs`: the same contacts, a cheaper ``mj_step``)."""
+    (default :data:`DEFAULT_EXPLICIT_PAIRS`) the collision pairs are listed explicitly
+    where there are few (:func:`use_explicit_pairs`: the same contacts, a cheaper
+    ``mj_step``)."""
     spec = build_spec(terrain, geometry, assumptions, tyre=tyre, timestep=timestep)
-    if explicit_pairs:
+    if DEFAULT_EXPLICIT_PAIRS if explicit_pairs is None else explicit_pairs:
         use_explicit_pairs(spec)
     return spec.compile()
 
