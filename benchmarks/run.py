@@ -695,12 +695,77 @@ def to_markdown(res: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+README_START = "<!-- benchmark-table:start (written by benchmarks/run.py) -->"
+README_END = "<!-- benchmark-table:end -->"
+"""Markers of the README block :func:`write` replaces with :func:`readme_table`."""
+
+
+def readme_table(res: dict[str, Any]) -> str:
+    """The README's performance table: each target with its value, bound, verdict and
+    the numbers that explain it (from the same results)."""
+    med = {k: v["median"] for k, v in res["results"].items()}
+    t = res["targets"]
+    pe, pe2 = res["pid_episode"], res["pid_episode_2ms"]
+    notes = {
+        "physics_efficiency": f"valve mode {_fmt(med['physics_efficiency.valve'])}",
+        "swcf_realtime_factor": (
+            f"raw `mj_step` {_fmt(med['raw_mj_step_per_s'])}/s caps it at "
+            f"{_fmt(med['raw_mj_step_per_s'] * ASSUMPTIONS.timestep)}; valve mode "
+            f"{_fmt(med['swcf_realtime_factor.valve'])}; "
+            f"{_fmt(med['swcf_realtime_factor.stroke_2ms'])} at 2 ms"
+        ),
+        "pid_episode_wall_s": (
+            f"the physics alone (recorded controls, plain `mj_step`): "
+            f"{pe['physics_floor_s']['median']:.2f} s"
+        ),
+        "pid_episode_wall_s_2ms": f"physics alone {pe2['physics_floor_s']['median']:.2f} s",
+        "ppo_fps_ratio": (
+            f"{_fmt(med['ppo_fps_swcf'])} / {_fmt(med['ppo_fps_ant'])} fps (SWCF / Ant-v5)"
+        ),
+        "vec_speedup_2envs": (
+            f"worker `env.step` {med['vec_async_parts_us.worker_step']:.0f} µs (one env alone "
+            f"{1e6 / med['swcf_steps_per_s.stroke']:.0f} µs) + dispatch "
+            f"{med['vec_async_parts_us.dispatch']:.0f} + collect "
+            f"{med['vec_async_parts_us.collect']:.0f} µs; `SWCFVectorEnv` "
+            f"{_fmt(med['vec_speedup_2envs.swcf_vector'])}; two independent processes "
+            f"{_fmt(med['independent_processes_speedup_2'])}"
+        ),
+    }
+    lines = ["| target | value | bound | | what else the run shows |", "|---|---|---|---|---|"]
+    for name, x in t.items():
+        op = "≥" if x["op"] == ">=" else "≤"
+        lines.append(
+            f"| `{name}` ({x['what']}) | {_fmt(x['value'])} | {op} {_fmt(x['bound'])} | "
+            f"{'pass' if x['pass'] else 'fail'} | {notes.get(name, '')} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def update_readme(readme: Path, res: dict[str, Any]) -> bool:
+    """Replace the block between :data:`README_START` and :data:`README_END` in
+    ``readme`` by :func:`readme_table`; False (file untouched) if the markers are not
+    there."""
+    if not readme.is_file():
+        return False
+    text = readme.read_text(encoding="utf-8")
+    i, j = text.find(README_START), text.find(README_END)
+    if i < 0 or j < i:
+        return False
+    body = text[: i + len(README_START)] + "\n" + readme_table(res) + text[j:]
+    readme.write_text(body, encoding="utf-8")
+    return True
+
+
 def write(res: dict[str, Any], out_dir: Path) -> tuple[Path, Path]:
-    """Write ``results.json`` and ``results.md`` into ``out_dir``."""
+    """Write ``results.json`` and ``results.md`` into ``out_dir``; when ``out_dir`` is
+    the repository's ``benchmarks/``, also the README's table (:func:`update_readme`)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     pj, pm = out_dir / "results.json", out_dir / "results.md"
     pj.write_text(json.dumps(res, indent=2) + "\n")
     pm.write_text(to_markdown(res))
+    here = Path(__file__).resolve().parent
+    if out_dir.resolve() == here:
+        update_readme(here.parent / "README.md", res)
     return pj, pm
 
 

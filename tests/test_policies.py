@@ -83,6 +83,25 @@ def test_pid_is_smoother_than_conventional_at_300mm(runs_300) -> None:
         assert all(p[key] < c[key] for p, c in zip(pid, conv, strict=True)), key
 
 
+def test_pid_crossing_at_the_2ms_option_stays_close_on_average(runs_300) -> None:
+    """``physics_timestep=0.002`` (the benchmark's fast option) is a coarser model, not
+    the same trajectory: on seeds 0–4 the PID still crosses 300 mm every time, and the
+    seed means stay within 8 mm (CoM fluctuation), 1° (frame swings) and 0.5 s (crossing
+    time) of the 1 ms runs (measured: 62 vs 57 mm, 16.2 vs 16.0°, 3.4 vs 3.0 s)."""
+    keys = ("com_fluctuation_mm", "swing_x_deg", "swing_z_deg", "crossing_time_s")
+    fast = []
+    for seed in SEEDS:
+        env = _env(PIDPolicy, reset_noise_scale=0.01, physics_timestep=0.002)
+        assert env.unwrapped.model.opt.timestep == 0.002
+        info, _ = _episode(env, PIDPolicy(env), seed)
+        env.close()
+        assert info["episode_metrics"]["success"], (seed, info["episode_metrics"])
+        fast.append([info["episode_metrics"][k] for k in keys])
+    ref = [[info["episode_metrics"][k] for k in keys] for info, _ in runs_300["pid"]]
+    diff = np.abs(np.mean(fast, axis=0) - np.mean(ref, axis=0))
+    assert np.all(diff < [8.0, 1.0, 1.0, 0.5]), dict(zip(keys, diff, strict=True))
+
+
 @pytest.mark.parametrize("cls", [PIDPolicy, ConventionalPolicy])
 def test_policies_read_only_the_observation(cls: type) -> None:
     env = HideInternals(_env(cls))
