@@ -30,3 +30,32 @@ def test_reference_controller_example_runs(capsys) -> None:
     exec(compile(_python_blocks()[1], "README PID example", "exec"), {})
     out = capsys.readouterr().out
     assert "'success': True" in out
+
+
+def test_demo_table_matches_the_generated_reproduction_rows() -> None:
+    """The README's 300 mm table (PID and conventional, ours) shows the values that
+    `swcf docs` computed into docs/paper-reproduction.md, to the README's precision."""
+    text = README.read_text(encoding="utf-8")
+    doc = (README.parent / "docs" / "paper-reproduction.md").read_text(encoding="utf-8")
+
+    def ours(key: str) -> tuple[float, float]:
+        """(value, half a unit of its last printed digit) of a reproduction row."""
+        row = next(r for r in doc.splitlines() if r.startswith(f"| `{key}` |"))
+        cell = row.split("|")[4].strip()
+        places = len(cell.split(".")[1]) if "." in cell else 0
+        return float(cell), 0.5 * 10.0**-places
+
+    rows = {
+        "CoM vertical fluctuation (mm)": "com_fluctuation_mm",
+        "response time (s)": "response_time_s",
+        "frame swing about X (deg)": "swing_x_deg",
+        "frame swing about Z (deg)": "swing_z_deg",
+    }
+    for label, key in rows.items():
+        cells = next(r for r in text.splitlines() if r.startswith(f"| {label} |")).split("|")
+        for col, policy in ((3, "pid"), (5, "conventional")):
+            shown = cells[col].strip()
+            digits = len(shown.split(".")[1]) if "." in shown else 0
+            value, half = ours(f"task.{policy}_300.{key}")
+            # both are roundings of one number: they differ by at most the two half-units
+            assert abs(float(shown) - value) <= 0.5 * 10.0**-digits + half, (label, policy)

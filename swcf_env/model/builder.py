@@ -567,36 +567,27 @@ MAX_EXPLICIT_PAIRS = 64
 flat ground 22; a forest's many obstacle geoms stay with the broad phase)."""
 
 
-def _mixed_pair_params(g1: mujoco.MjsGeom, g2: mujoco.MjsGeom) -> dict:
-    """Contact parameters MuJoCo's dynamic collision gives geoms ``g1``, ``g2``: those of
-    the higher ``priority``; at equal priority the larger condim, the larger friction
-    per entry, and solref/solimp mixed by ``solmix`` weights (direct solrefs: the
-    smaller), as ``mj_collision`` mixes them."""
+def _mixed_pair_params(g1: mujoco.MjsGeom, g2: mujoco.MjsGeom) -> dict | None:
+    """Contact parameters MuJoCo's dynamic collision gives geoms ``g1``, ``g2`` where no
+    mixing rule is involved: those of the higher ``priority``, or the common ones when
+    both geoms have the same condim, friction, solref and solimp (margin and gap: the
+    larger).  ``None`` otherwise — the mixing rules differ between MuJoCo versions
+    (4.1 has friction-mixing modes and no ``solmix``), so such a pair stays dynamic."""
     if g1.priority != g2.priority:
         w = g1 if g1.priority > g2.priority else g2
-        condim, fr = w.condim, list(w.friction)
-        solref, solimp = list(w.solref), list(w.solimp)
     else:
-        condim = max(g1.condim, g2.condim)
-        fr = [max(a, b) for a, b in zip(g1.friction, g2.friction, strict=True)]
-        s1, s2, tiny = g1.solmix, g2.solmix, 1e-15  # mjMINVAL
-        if s1 >= tiny and s2 >= tiny:
-            mix = s1 / (s1 + s2)
-        elif s1 < tiny and s2 < tiny:
-            mix = 0.5
-        else:
-            mix = 0.0 if s1 < tiny else 1.0
-        r1, r2 = list(g1.solref), list(g2.solref)
-        if r1[0] > 0 and r2[0] > 0:  # standard (timeconst, dampratio): mixed
-            solref = [mix * a + (1 - mix) * b for a, b in zip(r1, r2, strict=True)]
-        else:  # direct (−stiffness, −damping): the smaller
-            solref = [min(a, b) for a, b in zip(r1, r2, strict=True)]
-        solimp = [mix * a + (1 - mix) * b for a, b in zip(g1.solimp, g2.solimp, strict=True)]
+        same = g1.condim == g2.condim and all(
+            list(getattr(g1, k)) == list(getattr(g2, k)) for k in ("friction", "solref", "solimp")
+        )
+        if not same:
+            return None
+        w = g1
+    fr = list(w.friction)
     return {
-        "condim": condim,
+        "condim": w.condim,
         "friction": [fr[0], fr[0], fr[1], fr[2], fr[2]],
-        "solref": solref,
-        "solimp": solimp,
+        "solref": list(w.solref),
+        "solimp": list(w.solimp),
         "margin": max(g1.margin, g2.margin),
         "gap": max(g1.gap, g2.gap),
     }
@@ -608,8 +599,9 @@ def use_explicit_pairs(spec: mujoco.MjSpec, max_pairs: int = MAX_EXPLICIT_PAIRS)
 
     The pairs are the ones the broad phase would test — ``contype``/``conaffinity``
     bits match, different bodies, not parent and child unless one is the world — in
-    its order (by body pair, then geom), with the parameters it would mix
-    (:func:`_mixed_pair_params`); every geom's ``contype``/``conaffinity`` is then 0.
+    its order (by body pair, then geom), with the parameters it would give them
+    (:func:`_mixed_pair_params`; a pair that needs a mixing rule leaves the spec
+    unchanged); every geom's ``contype``/``conaffinity`` is then 0.
     The contacts, and so the trajectory, are the same (tests/test_model.py compares
     them along an episode); ``mj_step`` saves the broad phase, ≈ 4 % of its time here.
     """
@@ -631,12 +623,15 @@ def use_explicit_pairs(spec: mujoco.MjSpec, max_pairs: int = MAX_EXPLICIT_PAIRS)
     if not pairs or len(pairs) > max_pairs:
         return 0
     pairs.sort()
-    for _, _, i, j in pairs:
+    params = [_mixed_pair_params(by_id[i], by_id[j]) for _, _, i, j in pairs]
+    if any(p is None for p in params):
+        return 0
+    for (_, _, i, j), values in zip(pairs, params, strict=True):
         g1, g2 = by_id[i], by_id[j]
         pair = spec.add_pair()
         pair.name = f"pair_{g1.name}_{g2.name}"
         pair.geomname1, pair.geomname2 = g1.name, g2.name
-        for key, value in _mixed_pair_params(g1, g2).items():
+        for key, value in values.items():  # type: ignore[union-attr]
             setattr(pair, key, value)
     for g in geoms:
         g.contype = g.conaffinity = 0
