@@ -159,7 +159,7 @@ def discover_policies(
             raise ValueError(f"unknown algo {algo!r}; choose from {sorted(ALGOS)}")
         run = find_run(roots, algo)
         if run is None:
-            where = ", ".join(str(r) for r in roots)
+            where = ", ".join(_shown(r) for r in roots)
             entries.append(
                 PolicyEntry(algo, "agent", "not trained", reason=f"no run under {where}")
             )
@@ -167,13 +167,13 @@ def discover_policies(
         try:
             loaded = load_model(run)
         except (OSError, ValueError, KeyError) as exc:
-            entries.append(PolicyEntry(algo, "agent", "unavailable", str(run), reason=str(exc)))
+            entries.append(PolicyEntry(algo, "agent", "unavailable", _shown(run), reason=str(exc)))
             continue
         entries.append(
             PolicyEntry(
                 algo,
                 "agent",
-                source=str(run),
+                source=_shown(run),
                 policy=loaded,
                 env_id=loaded.env_id,
                 env_kwargs=dict(loaded.env_kwargs),
@@ -197,6 +197,16 @@ def discover_policies(
 
 
 # --------------------------------------------------------------------------- run
+def _shown(path: Path | str) -> str:
+    """``path`` as the report shows it: relative to the repository root when inside it
+    (reports then read the same on every checkout), else as given."""
+    root = PRETRAINED_DIR.parents[1]
+    try:
+        return str(Path(path).resolve().relative_to(root))
+    except ValueError:
+        return str(path)
+
+
 def _reference_height(heights_mm: Sequence[float]) -> float:
     return min(heights_mm, key=lambda h: (abs(h - REFERENCE_HEIGHT_MM), h))
 

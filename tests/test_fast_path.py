@@ -172,6 +172,34 @@ def test_held_pose_at_2ms_drifts_within_the_1ms_bound() -> None:
         assert ke < 1e-3, (ts, ke)  # J: at rest (1e-18 J at 1 and 2 ms; 0.3 J at 4 ms)
 
 
+def _valve_step_response(timestep: float | None, seconds: float = 0.6) -> np.ndarray:
+    """Cylinder-length changes (m) every 20 ms after a 0.5 V valve step on both AC
+    cylinders from the settled pose (the other valves at 0 V)."""
+    p = ChassisPhysics(TERRAIN, frame_skip=20, timestep=timestep, backend="reference")
+    p.reset()
+    start = p.cylinder_lengths()
+    p.voltage[:] = 0.0
+    p.voltage[:2] = 0.5
+    n = int(round(0.02 / p.model.opt.timestep))
+    out = []
+    for _ in range(int(round(seconds / 0.02))):
+        p.advance(n, "valve")
+        out.append(p.cylinder_lengths() - start)
+    return np.asarray(out)
+
+
+def test_small_valve_step_in_the_loop_at_2ms_follows_1ms() -> None:
+    """The in-loop small-signal response at 2 ms: 0.5 V on the AC valves extends them
+    ≈ 5.8 mm in 0.6 s against the chassis' weight; at 2 ms the driven AC cylinders stay
+    within 5 % of that excursion of the 1 ms run (measured 3.6 %), the others, moved by
+    the legs' coupling, within 10 % (measured 7.5 %)."""
+    ref, fast = _valve_step_response(None), _valve_step_response(0.002)
+    excursion = float(np.abs(ref[:, :2]).max())
+    assert excursion > 0.004  # the valves moved the cylinders
+    assert np.abs(fast[:, :2] - ref[:, :2]).max() <= 0.05 * excursion
+    assert np.abs(fast - ref).max() <= 0.10 * excursion
+
+
 def test_cached_reset_is_bitwise_the_simulated_one() -> None:
     """The second reset copies the cached settled state: same observation and the same
     trajectory after it as a freshly simulated reset; a changed model re-simulates."""
