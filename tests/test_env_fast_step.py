@@ -8,6 +8,7 @@ asserts bitwise equality, on random states and on the edge cases of the shortcut
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import gymnasium as gym
@@ -56,6 +57,23 @@ def _reference_obs(u) -> np.ndarray:  # noqa: ANN001 - the unwrapped SWCFEnv
     if lay.pressures is not None:
         parts.append(p.bank.pressure_pa)
     return np.concatenate([np.asarray(x, dtype=float) for x in parts])
+
+
+@contextlib.contextmanager
+def _wheel_sites(u):  # noqa: ANN001, ANN202 - the unwrapped SWCFEnv
+    """After a reset: yields ``(wheel-site positions now (6, 3), place)``; ``place(w)``
+    writes ``w`` into MjData's wheel sites; every site position is restored after."""
+    u.reset(seed=0)
+    d, ids = u.data, u._wheel_site_ids
+    saved = d.site_xpos.copy()
+
+    def place(w: np.ndarray) -> None:
+        d.site_xpos[ids] = w
+
+    try:
+        yield saved[ids].copy(), place
+    finally:
+        d.site_xpos[:] = saved
 
 
 @pytest.mark.parametrize(
@@ -112,25 +130,18 @@ def test_touching_prefilter_agrees_with_any_touching(env: gym.Env) -> None:
     """Wheels short of the step face: the shortcut says False exactly when
     Terrain.any_touching does; near and past the face it defers to it."""
     u = env.unwrapped
-    u.reset(seed=0)
-    t = u._terrain
-    r = ASSUMPTIONS.wheel_radius
+    t, r = u._terrain, ASSUMPTIONS.wheel_radius
     rng = np.random.default_rng(1)
-    d = u.data
-    ids = u._wheel_site_ids
-    saved = d.site_xpos.copy()
     seen = set()
-    try:
+    with _wheel_sites(u) as (start, place):
         for _ in range(400):
-            w = saved[ids].copy()
+            w = start.copy()
             w[:, 0] = t.face_x - r - 0.01 + rng.uniform(-0.05, 0.05, 6)
             w[:, 2] = rng.uniform(0.0, t.obstacle_height + r + 0.02, 6)
-            d.site_xpos[ids] = w
+            place(w)
             want = t.any_touching(w, r)
             assert u._touching_obstacle() == want
             seen.add(want)
-    finally:
-        d.site_xpos[:] = saved
     assert seen == {True, False}  # both branches exercised
 
 
@@ -251,17 +262,12 @@ def test_success_check_equals_all_on_top(env: gym.Env) -> None:
     StepTerrain.all_on_top says, on wheel positions around the goal, the step's far end,
     its lateral edges and the height bound."""
     u = env.unwrapped
-    u.reset(seed=0)
-    t = u._terrain
-    r = ASSUMPTIONS.wheel_radius
+    t, r = u._terrain, ASSUMPTIONS.wheel_radius
     rng = np.random.default_rng(7)
-    d = u.data
-    ids = u._wheel_site_ids
-    saved = d.site_xpos.copy()
     seen = set()
-    try:
+    with _wheel_sites(u) as (start, place):
         for k in range(600):
-            w = saved[ids].copy()
+            w = start.copy()
             w[:, 0] = rng.uniform(t.goal_x - 0.05, t.face_x + t.top_length + 0.3, 6)
             w[:, 1] = rng.uniform(-0.55, 0.55, 6) * t.width
             w[:, 2] = t.obstacle_height + r + rng.uniform(-0.02, 0.07, 6)
@@ -269,10 +275,8 @@ def test_success_check_equals_all_on_top(env: gym.Env) -> None:
                 w[:, 0] = rng.uniform(t.goal_x, t.face_x + t.top_length, 6)
                 w[:, 1] = rng.uniform(-0.45, 0.45, 6) * t.width
                 w[:, 2] = t.obstacle_height + r + 0.05 * rng.choice([0.0, 1.0, 1.0 + 1e-12], 6)
-            d.site_xpos[ids] = w
+            place(w)
             want = t.all_on_top(w, r)
             assert u._is_success((0.0, 0.0, 0.0)) == want
             seen.add(want)
-    finally:
-        d.site_xpos[:] = saved
     assert seen == {True, False}  # both outcomes exercised
