@@ -3,8 +3,8 @@ env's step-terrain model (explicit contact pairs, cylinder tyres against the ste
 condim 6, spatial tendons with the implicit velocity bias) and follows MuJoCo C.
 
 MuJoCo Warp is an optional install (``pip install warp-lang mujoco-warp``, versions
-matching ``mujoco``); without it this module is skipped.  Marked slow: Warp compiles
-its kernels on first use (minutes on a cold cache).
+matching ``mujoco``); without it the test is skipped.  Marked slow (the default run
+deselects it): Warp compiles its kernels on first use (minutes on a cold cache).
 """
 
 from __future__ import annotations
@@ -16,14 +16,13 @@ import pytest
 from swcf_env.physics import ChassisPhysics
 from swcf_env.terrain import StepTerrain
 
-wp = pytest.importorskip("warp")
-mjw = pytest.importorskip("mujoco_warp")
-
 
 @pytest.mark.slow
 def test_mujoco_warp_follows_mujoco_on_the_step_model() -> None:
     """From the settled reset, 0.3 s of driving with the cylinder forces held: Warp's
     float32 trajectory stays within 0.1 mm (base) and 1 mrad (legs) of MuJoCo C."""
+    wp = pytest.importorskip("warp")
+    mjw = pytest.importorskip("mujoco_warp")
     wp.config.quiet = True
     p = ChassisPhysics(StepTerrain(obstacle_height=0.3), frame_skip=20, backend="reference")
     p.reset()
