@@ -74,7 +74,6 @@ At the end ``info["episode_metrics"]`` holds the paper's metrics (see
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -99,8 +98,6 @@ RENDER_MODES = ("human", "rgb_array", "depth_array")
 CONTACT_THRESHOLD_N = 1.0
 """A wheel counts as touching when its normal force exceeds this, N."""
 _TEN_DEG = math.radians(10)
-_ON_TOP_TOL = inspect.signature(StepTerrain.all_on_top).parameters["tol"].default
-"""``tol`` of :meth:`Terrain.all_on_top` as :meth:`SWCFEnv._is_success` calls it, m."""
 _TOUCH_REACH = ASSUMPTIONS.wheel_radius + 0.01 + 1e-9
 """Reach of :meth:`Terrain.any_touching` (radius + its default tol, m) plus rounding."""
 RESET_OPTIONS = ("faults",)
@@ -633,7 +630,6 @@ class SWCFEnv(gym.Env, EzPickle):
         self._limit_steps = limit or None
         t = self._terrain
         self._step_terrain = t if isinstance(t, StepTerrain) else None
-        self._goal_x = float(t.goal_x)
         self._bind_compiled(mid)
 
     def _bind_compiled(self, mid: np.ndarray) -> None:
@@ -883,24 +879,7 @@ class SWCFEnv(gym.Env, EzPickle):
         upright = abs(rpy[0]) < _TEN_DEG and abs(rpy[1]) < _TEN_DEG
         if not upright:
             return False
-        t = self._step_terrain
-        if t is None:
-            w = self._wheel_positions()
-            if float(w[:, 0].min()) < self._goal_x:  # all_on_top's first test, cheaply
-                return False
-            return bool(self._terrain.all_on_top(w, ASSUMPTIONS.wheel_radius))
-        # StepTerrain.all_on_top (default tol) in floats: every centre past the goal and
-        # at most radius + tol above StepTerrain.heights there
-        lo, hi, half, h = t.face_x, t.face_x + t.top_length, 0.5 * t.width, t.obstacle_height
-        reach = ASSUMPTIONS.wheel_radius + _ON_TOP_TOL
-        goal = self._goal_x
-        for x, y, z in self._wheel_positions().tolist():
-            if not x >= goal:
-                return False
-            ground = h if (lo <= x <= hi and abs(y) <= half) else 0.0
-            if not z - ground <= reach:
-                return False
-        return True
+        return self._terrain.all_on_top(self._wheel_positions(), ASSUMPTIONS.wheel_radius)
 
     def _touching_obstacle(self) -> bool:
         w = self._wheel_positions()

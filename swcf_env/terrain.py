@@ -266,6 +266,20 @@ class StepTerrain(Terrain):
         )
         return np.where(on, self.obstacle_height, 0.0)
 
+    def all_on_top(self, wheel_positions: ArrayLike, radius: float, tol: float = 0.05) -> bool:
+        """:meth:`Terrain.all_on_top` in plain floats (the env asks it every step): the same
+        comparisons as :meth:`heights` per wheel centre, stopping at the first that fails."""
+        lo, hi = self.face_x, self.face_x + self.top_length
+        half, h, goal = 0.5 * self.width, self.obstacle_height, self.goal_x
+        reach = radius + tol
+        for x, y, z in np.atleast_2d(np.asarray(wheel_positions, dtype=float)).tolist():
+            if not x >= goal:
+                return False
+            ground = h if (lo <= x <= hi and abs(y) <= half) else 0.0
+            if not z - ground <= reach:
+                return False
+        return True
+
 
 @dataclass(frozen=True)
 class ForestConfig:
@@ -541,7 +555,7 @@ class ForestTerrain(Terrain):
     def heights(self, x: ArrayLike, y: ArrayLike) -> FloatArray:
         """Upper envelope (m) of ground (0) and all elements at world points ``(x, y)``.
 
-        Only the elements whose x-interval (:meth:`_x_bounds`) meets the points' x-range
+        Only the elements whose x-interval (:meth:`_prepared`) meets the points' x-range
         are evaluated; the others are −inf at every point, so the envelope is the same
         (tests/test_terrain.py compares it with ``cull=False`` evaluation)."""
         return self._heights(x, y, cull=True)

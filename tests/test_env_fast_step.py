@@ -22,6 +22,7 @@ from swcf_env import fast_step
 from swcf_env.env import CONTACT_THRESHOLD_N, ActionBox
 from swcf_env.params import ASSUMPTIONS
 from swcf_env.task import RewardWeights, reward_terms
+from swcf_env.terrain import Terrain
 
 
 @pytest.fixture(scope="module")
@@ -258,8 +259,8 @@ def test_action_box_samples_what_box_samples() -> None:
 
 
 def test_success_check_equals_all_on_top(env: gym.Env) -> None:
-    """On the step terrain the float loop of _is_success says what
-    StepTerrain.all_on_top says, on wheel positions around the goal, the step's far end,
+    """StepTerrain.all_on_top (plain floats) and so _is_success say what the numpy rule
+    of Terrain.all_on_top says, on wheel positions around the goal, the step's far end,
     its lateral edges and the height bound."""
     u = env.unwrapped
     t, r = u._terrain, ASSUMPTIONS.wheel_radius
@@ -276,7 +277,8 @@ def test_success_check_equals_all_on_top(env: gym.Env) -> None:
                 w[:, 1] = rng.uniform(-0.45, 0.45, 6) * t.width
                 w[:, 2] = t.obstacle_height + r + 0.05 * rng.choice([0.0, 1.0, 1.0 + 1e-12], 6)
             place(w)
-            want = t.all_on_top(w, r)
+            want = Terrain.all_on_top(t, w, r)  # the base class's numpy rule
+            assert t.all_on_top(w, r) == want
             assert u._is_success((0.0, 0.0, 0.0)) == want
             seen.add(want)
     assert seen == {True, False}  # both outcomes exercised

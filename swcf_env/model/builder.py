@@ -563,8 +563,8 @@ DEFAULT_EXPLICIT_PAIRS = True
 pairs explicitly (:func:`use_explicit_pairs`); the benchmark switches it off to measure
 the broad phase."""
 MAX_EXPLICIT_PAIRS = 64
-"""Most geom pairs :func:`use_explicit_pairs` lists explicitly (the step terrain has 44,
-flat ground 22; a forest's many obstacle geoms stay with the broad phase)."""
+"""Most geom pairs :func:`use_explicit_pairs` lists explicitly (the step terrain has 32,
+flat ground 16; a forest's many obstacle geoms stay with the broad phase)."""
 
 
 def _mixed_pair_params(g1: mujoco.MjsGeom, g2: mujoco.MjsGeom) -> dict | None:
@@ -603,8 +603,8 @@ def use_explicit_pairs(spec: mujoco.MjSpec, max_pairs: int = MAX_EXPLICIT_PAIRS)
     (:func:`_mixed_pair_params`; a pair that needs a mixing rule leaves the spec
     unchanged); every geom's ``contype``/``conaffinity`` is then 0.
     The contacts, and so the trajectory, are the same (tests/test_model.py compares
-    them along an episode); ``mj_step`` saves the broad phase, ≈ 4 % of its time here.
-    """
+    them along an episode); ``mj_step`` saves the broad phase, ≈ 2–10 % of its time here
+    (``raw_mj_step_per_s.broad_phase`` in benchmarks/results.md)."""
     m = spec.compile()
     geoms = list(spec.geoms)
     ids = [g.id for g in geoms]
