@@ -78,9 +78,10 @@ def load_rows(pid: EpisodeTrace) -> list[Row]:
         Row("task.pid_300.peak_force_ratio",
             "pid: peak wheel normal force (10 ms mean) / static wheel load, 300 mm", None,
             peak / STATIC_WHEEL_LOAD_N, "1",
-            f"static load {STATIC_WHEEL_LOAD_N:.0f} N; the peak is a wheel pushed against "
-            "the step face while it climbs on traction (target ≤ 4 not met)", "task"),
+            f"static load {STATIC_WHEEL_LOAD_N:.0f} N; target ≤ 4 not met (per stage below)",
+            "task"),
     ]  # fmt: skip
+    rows += stage_peak_rows(pid)
     for pair in task.PAIRS:
         rows += [
             Row(f"task.pid_300.mean_load_{pair}_n", f"pid: mean {pair} wheel load, crossing",
@@ -90,6 +91,34 @@ def load_rows(pid: EpisodeTrace) -> list[Row]:
                 "fraction of the crossing with both wheels > 50 N (paper: adhesion kept; "
                 "ours lifts each pair in turn)", "task"),
         ]  # fmt: skip
+    return rows
+
+
+STAGE_PEAK_NOTES = {
+    "front_lift": "front wheels lifted: DF sags under the shifted load (Table 3's Ki ≈ 0.01 "
+    "leaves the loop proportional), the middle wheels push down, the rear wheels lift and "
+    "the chassis rocks on its middle wheels",
+    "rear_climb": "rear wheels driven against the step face, climbing it on traction",
+}
+"""What the largest peaks of a stage are, as the traces show them (docs/paper-reproduction.md)."""
+
+
+def stage_peak_rows(trace: EpisodeTrace) -> list[Row]:
+    """Peak wheel normal force (10 ms mean) / static wheel load within each stage of the
+    crossing sequence (from a stage's first step to the next stage's)."""
+    starts = sorted((t, s) for s, t in trace.stage_start_s.items() if math.isfinite(t))
+    peak = np.asarray(trace.wheel_force_n).max(axis=1)
+    t = np.asarray(trace.time_s)
+    rows = []
+    for k, (t0, stage) in enumerate(starts):
+        t1 = starts[k + 1][0] if k + 1 < len(starts) else math.inf
+        inside = (t >= t0) & (t < t1)
+        if not inside.any():
+            continue
+        rows.append(Row(f"task.{trace.policy}_300.peak_force_ratio.{stage}",
+                        f"{trace.policy}: peak wheel force / static load in {stage}", None,
+                        float(peak[inside].max()) / STATIC_WHEEL_LOAD_N, "1",
+                        STAGE_PEAK_NOTES.get(stage, ""), "task"))  # fmt: skip
     return rows
 
 

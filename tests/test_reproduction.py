@@ -90,3 +90,23 @@ def test_cli_wires_each_command_to_its_own_runner() -> None:
     for name, (module, _) in SUBCOMMANDS.items():
         _, run = _load(module, name)
         assert run.__module__ == module, (name, run.__module__)
+
+
+def test_stage_peak_rows_split_the_force_trace_at_stage_starts() -> None:
+    """Each stage's peak is the largest force from its start to the next stage's start,
+    over the static wheel load (synthetic trace: one spike per stage)."""
+    import numpy as np
+
+    from agents.demo import EpisodeTrace
+    from agents.task_report import STATIC_WHEEL_LOAD_N, stage_peak_rows
+
+    t = np.arange(0.0, 3.0, 0.01)
+    force = np.full((t.size, 6), STATIC_WHEEL_LOAD_N)
+    force[50, 3] = 2.0 * STATIC_WHEEL_LOAD_N  # approach (0–1 s)
+    force[100, 0] = 5.0 * STATIC_WHEEL_LOAD_N  # the first sample of front_lift (1–2 s)
+    force[250, 5] = 3.0 * STATIC_WHEEL_LOAD_N  # front_on (2 s – end)
+    z = np.zeros_like(t)
+    trace = EpisodeTrace("pid", 0.3, t, z, z, z, force, {},
+                         {"approach": 0.0, "front_lift": 1.0, "front_on": 2.0})  # fmt: skip
+    got = {r.key.rsplit(".", 1)[1]: r.ours for r in stage_peak_rows(trace)}
+    assert got == pytest.approx({"approach": 2.0, "front_lift": 5.0, "front_on": 3.0})
