@@ -69,10 +69,12 @@ class SequenceConfig:
 
     ``lead_m`` and ``cylinder_speed_m_s`` are chosen so the front wheels are lifted
     clear before they reach the step face at the default drive speed (0.5 m/s): AC's
-    full 100 mm stroke takes 1 s at 0.1 m/s, in which the chassis covers 0.5 of the
-    0.6 m lead.  (Under the earlier rigid-tyre, 1.2 m/s physics,
-    ``python -m benchmarks.sequence_sweep`` had chosen 0.4 m and 0.05 m/s; with those
-    the wheels hit the face and climbed it on traction.)
+    full 100 mm stroke takes 0.67 s at 0.15 m/s, in which the chassis covers 0.33 of the
+    0.6 m lead.  Measured (PID, 411.1 mm, seeds 0–4, elliptic cones, step μ 0.7): 0.10 m/s
+    crossed on 0 of 5 (the rear wheels reach the face too late to climb it within the
+    11 s), 0.15 m/s on 5 of 5, θ1 fraction 0.9 on none; with step μ 1.0, lead 0.6 or
+    0.8 m and ``rear_lead_m`` 0.1 or 0.3 m made no difference
+    (``benchmarks/sequence_sweep.py``).
     """
 
     clearance_m: float = 0.05
@@ -81,7 +83,7 @@ class SequenceConfig:
     """How far a wheel put down on the step is commanded below the top (it takes load)."""
     lead_m: float = 0.60
     """Start lifting when a wheel's leading edge is this far from the step face."""
-    cylinder_speed_m_s: float = 0.10
+    cylinder_speed_m_s: float = 0.15
     """Rate at which the reference cylinder lengths move to a new stage's targets
     ("the hydraulic cylinders AC and DF moving at the same speed", §4.2)."""
     rear_lead_m: float = 0.10
@@ -93,9 +95,8 @@ class SequenceConfig:
     """Smallest rise in the terrain profile that counts as a step."""
     middle_lift_theta1_fraction: float = 0.75
     """θ1 while the middle wheels are lifted, as a fraction of the AC range (1 = AC fully
-    out: the frame's front pushed up most).  Measured with the compliant-tyre physics
-    (PID, 411.1 mm, seeds 0–4, default reset noise): 1.0 and 0.6 cross on 0 of 5 (the
-    frame pitches past 35° while the rear wheels climb), 0.75 on 2 of 5; 300 mm: 5 of 5."""
+    out: the frame's front pushed up most).  Measured (PID, 411.1 mm, seeds 0–4, default
+    reset noise, 0.15 m/s): 0.75 crosses on 5 of 5, 0.9 on none."""
 
 
 class CrossingSequence:

@@ -249,22 +249,25 @@ class Assumptions:
     tractor tyres: about 1–4 kN·s/m rolling, rising towards standstill (Lines & Murphy
     1991, "The radial damping of agricultural tractor tyres", J. Terramechanics
     28(2-3):229–241); 6 kN·s/m, the slow-rolling end.  MuJoCo applies one solref to the
-    contact's normal and friction directions, and at this damping the chassis keeps a
-    small vibration at rest (≈ 0.016 m/s, ±1.5 % wheel-load ripple; tests/test_model.py);
-    at 2 kN·s/m it chattered on the step edge, and at the critical 17 kN·s/m, where it
-    comes to rest, a constant leg pose (AC/DF/KL +0.6/−0.6/−0.6) climbed 300 mm on
-    seed 0: the wheels-only limit moves with this value (issue #15)."""
+    contact's normal and friction directions; with pyramidal cones (the earlier choice)
+    the chassis rang at rest at this damping and came to rest only at the critical
+    17 kN·s/m, where a constant leg pose (AC/DF/KL +0.6/−0.6/−0.6) climbed 300 mm on
+    seed 0; with the elliptic cones now used it comes to rest at 6 kN·s/m
+    (tests/test_fast_path.py).  The wheels-only limit moves with this value (issue #15)."""
     tyre_contact_impedance: float = 0.9
     """MuJoCo contact impedance d (solimp dmin = dmax), 1. The direct solref gives the
     dynamic stiffness and damping above at the static wheel load; d sets only the static
     sag, (1 − d)/d · g/k ≈ 0.5 mm, so the chassis stands ≈ 4 mm higher than on real
     tyres (sag W/K ≈ 4.4 mm)."""
-    step_friction: float = 1.0
-    """Sliding friction tyre–step block, 1: the step stands for a rock ledge or a
-    rough-barked log, which a lugged tyre grips better than soil (rubber on rough dry
-    rock ≈ 0.8–1.0).  On the step top it is what lets the wheels already up pull the
-    rest of the chassis over; at the edge it lets a wheel placed high on the edge by
-    the legs climb.  0.6 left the PID's middle wheels stalled on the 300 mm edge."""
+    step_friction: float = 0.7
+    """Sliding friction tyre–step block, 1: the step stands for a wet rock ledge or a
+    log's bark, which rubber grips at about 0.5–0.8 (wet, rough surfaces; dry rough rock
+    0.8–1.0).  On the step top it lets the wheels already up pull the rest of the chassis
+    over; at the edge it lets a wheel placed high on the edge by the legs climb.  With the
+    elliptic friction cones (exact μ) 1.0 let a constant leg pose's wheels climb 300 mm on
+    traction (4 of 5 seeds; issue #15: the legs must be needed); at 0.7 no null baseline
+    crosses while the PID sequence crosses 300 and 411.1 mm on 5 of 5 seeds
+    (tests/test_null_baselines.py, tests/test_policies.py)."""
     rolling_resistance: float = 0.025
     """Rolling-resistance coefficient (paper §4.2, §6), 1 (force per normal force)."""
     supply_pressure: float = 16.0e6

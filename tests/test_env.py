@@ -98,10 +98,13 @@ def test_make_vec_async_works() -> None:
     vec.close()
 
 
-def test_zero_stroke_action_holds_pose_under_load(env: gym.Env) -> None:
+def test_zero_stroke_action_holds_pose_under_load() -> None:
     """Wheels stopped: the cylinders must carry the chassis without sinking.  The legs
     settle within 0.3° of their start: the P servo holds a steady error against the leak
-    flow K_ce·p_L, largest on DF (lowest K_e, 6.26 V/rad; measured 0.10–0.20°)."""
+    flow K_ce·p_L, largest on DF (lowest K_e, 6.26 V/rad).  Symmetric stance (no reset
+    noise): with a noisy stance and all six wheels locked the chassis is over-constrained
+    and the six servos rock it (docs/model.md, "Standing with locked wheels")."""
+    env = gym.make("SWCF-v0", reset_noise_scale=0.0, reset_position_noise=0.0)
     u = env.unwrapped
     env.reset(seed=0)
     u.physics.wheel_speed_cmd[:] = 0.0
@@ -113,6 +116,7 @@ def test_zero_stroke_action_holds_pose_under_load(env: gym.Env) -> None:
     drift = np.abs(u.physics.leg_angles() - angles0)
     assert drift.max() < np.radians(0.3), np.degrees(drift)
     assert abs(u.physics.base_position()[2] - z0) < 0.002
+    env.close()
 
 
 def test_stroke_step_settles_at_the_cosine_law_angle(env: gym.Env) -> None:

@@ -159,9 +159,31 @@ def test_held_pose_comes_to_rest_at_each_offered_timestep(timestep: float | None
     drift, dz, ke = _hold(timestep)
     assert drift < np.radians(0.2), (timestep, np.degrees(drift))
     assert dz < 0.002, (timestep, dz)
-    # J: nearly at rest; the compliant tyres keep a small vibration (measured 0.012 J
-    # at 1 ms, 0.09 J at 2 ms)
-    assert ke < 0.2, (timestep, ke)
+    # J: at rest (elliptic friction cones: measured 6e-17 J at 1 ms, 3e-17 J at 2 ms;
+    # with pyramidal cones the soft tyres rang on: 0.012 J and 0.09 J)
+    assert ke < 1e-6, (timestep, ke)
+
+
+@pytest.mark.parametrize("timestep", [None, 0.002])
+def test_standing_chassis_wheel_loads_are_steady(timestep: float | None) -> None:
+    """Valves shut, wheels stopped, after 1 s on flat ground: every wheel's normal force is
+    constant to 0.1 % from step to step and the six carry the weight (1 %).  (Pyramidal
+    cones with the soft tyre solref chattered here: 15–65 % load ripple.)"""
+    from swcf_env.contact import chassis_mass
+
+    p = ChassisPhysics(TERRAIN, frame_skip=20, timestep=timestep)
+    p.reset()
+    p.wheel_speed_cmd[:] = 0.0
+    p.voltage[:] = 0.0
+    n = int(round(1.0 / p.model.opt.timestep))
+    p.advance(n, "valve")
+    forces = []
+    for _ in range(n // 2):
+        p.advance(1, "valve")
+        forces.append(p.wheel_normal_forces_now())
+    f = np.array(forces)
+    assert np.all(f.std(axis=0) < 1e-3 * f.mean(axis=0)), f.std(axis=0) / f.mean(axis=0)
+    assert f.sum(axis=1).mean() == pytest.approx(chassis_mass() * 9.81, rel=0.01)
 
 
 @pytest.mark.parametrize("timestep", [None, 0.002])

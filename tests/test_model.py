@@ -168,11 +168,10 @@ def test_settles_on_flat_ground(flat):
     assert abs(sag) < 5e-3, f"sag {sag * 1e3:.2f} mm"
     fn = wheel_normal_forces(m, d)
     assert np.all(fn > 0.1 * fn.mean()), fn
-    # the compliant tyres (ζ ≈ 0.35, one solref for normal and friction directions) leave
-    # a small vibration at rest: measured 1.7 % load ripple and 0.016 m/s (rigid: 0)
+    # the compliant tyres (ζ ≈ 0.35) under held legs: at rest, the weight carried
     assert fn.sum() == pytest.approx(total_mass() * 9.81, rel=0.025)
     np.testing.assert_allclose(fn[0::2], fn[1::2], rtol=1e-3)  # left = right
-    assert np.abs(d.qvel).max() < 0.03
+    assert np.abs(d.qvel).max() < 1e-4  # m/s, rad/s (pyramidal cones: 0.016)
     assert not h.body_terrain_contact(m, d)
 
 

@@ -186,12 +186,9 @@ def test_legs_held_cross_neither_step() -> None:
 
 
 def test_pid_at_the_411mm_maximum_step() -> None:
-    """411.1 mm, seeds 0–4: the legs put the front and the middle wheels on the step
-    every time (the sequence reaches ``rear_climb``).  The rear wheels must then climb
-    the face on traction with the frame pitched past the least pitch of 20.5° (rows
-    least_pitch_*); with Table 3's PID the crossing succeeds on 2 of the 5 seeds
-    (measured; the others tip past 35° or run out of time: README; the open-loop
-    schedule crosses 5 of 5)."""
+    """411.1 mm, the paper's limit step, seeds 0–4: the PID sequence crosses on every
+    seed (the rear wheels climb the face on traction with the frame pitched past the
+    least pitch of 20.5°, rows least_pitch_*)."""
     successes = 0
     for seed in range(5):
         env = _env(PIDPolicy, 0.4111)
@@ -199,7 +196,7 @@ def test_pid_at_the_411mm_maximum_step() -> None:
         env.close()
         assert STAGES.index(stages[-1]) >= STAGES.index("rear_climb"), (seed, stages[-1])
         successes += bool(info["episode_metrics"]["success"])
-    assert successes >= 2
+    assert successes == 5
 
 
 def test_conventional_crosses_the_411mm_maximum_step() -> None:

@@ -88,10 +88,13 @@ REAR_LEG_RADIUS = 0.055
 CYLINDER_WIDTH = 0.035
 """Drawn width (radius) of the cylinder tendons, m (visual only)."""
 IMPRATIO = 10.0
-"""Friction-to-normal impedance ratio.  With pyramidal cones the normal force is
-shared by the 10 pyramid edges of a condim-6 contact, so at impratio 1 the rolling
-torque reaches only ~83 % of mu_roll*N (c_rr = 0.025); impratio 10 gives ~98 %.
-Elliptic cones are exact but 2.4x slower (docs/model.md)."""
+"""Friction-to-normal impedance ratio (elliptic cones): stiffer friction directions than
+the soft normal one, so a held wheel creeps less on the tyres' soft solref."""
+CONE = mujoco.mjtCone.mjCONE_ELLIPTIC
+"""Friction cone.  Elliptic: the rolling torque reaches μ_roll·N exactly, and a standing
+chassis comes to rest.  Pyramidal cones with the tyres' soft direct solref and the oil
+columns in the loop rang at rest (15–65 % wheel-load ripple at 1–2 ms;
+tests/test_fast_path.py); elliptic costs ≈ 6 % per step here (docs/model.md)."""
 DEFAULT_TYRE = "cylinder"
 """Tyre shape of models built without ``tyre=`` (the env's): see :data:`TYRE_SHAPES`."""
 TYRE_SHAPES = ("cylinder", "ellipsoid")
@@ -376,7 +379,7 @@ def build_spec(
     spec.option.timestep = a.timestep if timestep is None else float(timestep)
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.gravity = [0.0, 0.0, -9.81]
-    spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    spec.option.cone = CONE
     spec.option.impratio = IMPRATIO
     spec.visual.global_.offwidth = 1920
     spec.visual.global_.offheight = 1080
