@@ -16,7 +16,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import swcf_env
+import swcf_env  # noqa: F401  (registers the envs)
 from agents.policies import STAGES, HoldPolicy, OpenLoopPolicy, PIDPolicy, ServoPolicy
 from swcf_env.params import PAPER_PRINTED
 
@@ -56,9 +56,7 @@ def make_env(
     """``SWCF-v0`` set up for ``policy`` (its action mode and control period), plus
     ``env_kwargs`` (e.g. ``obstacle_distance``)."""
     kwargs = dict(POLICIES[policy].env_kwargs)
-    kwargs.update(env_kwargs)
-    frame_skip = int(kwargs.get("frame_skip", swcf_env.ASSUMPTIONS.control_period * 1e3))
-    kwargs["max_episode_steps"] = swcf_env.episode_steps(frame_skip)
+    kwargs.update(env_kwargs)  # the env truncates at 11 s whatever the control period
     if render:
         kwargs.update(render_mode="rgb_array", width=480, height=320, camera_name="side")
     return gym.make("SWCF-v0", obstacle_height=obstacle_height_m, **kwargs)

@@ -277,11 +277,7 @@ def _resolve_policy(policy: Policy, env: gym.Env) -> Any:
 
 def _make_env(env_id: str, env_kwargs: Mapping[str, Any] | None) -> gym.Env:
     _import_env_package(env_id)
-    kwargs = dict(env_kwargs or {})
-    if "frame_skip" in kwargs and "max_episode_steps" not in kwargs and "SWCF" in env_id:
-        from swcf_env import episode_steps
-
-        kwargs["max_episode_steps"] = episode_steps(int(kwargs["frame_skip"]))  # keep 11 s
+    kwargs = dict(env_kwargs or {})  # SWCF envs truncate at 11 s whatever frame_skip is
     env = gym.make(env_id, **kwargs)
     if not isinstance(env.action_space, spaces.Box):
         env.close()

@@ -13,7 +13,7 @@ formed per round):
   substep controls that 11 s of random-action SWCF-v0 recorded (``.broad_phase``: the
   same with the model's dynamic collision instead of its explicit contact pairs).
 * ``swcf_steps_per_s`` / ``swcf_realtime_factor`` — ``env.step`` with random actions,
-  resets included, for SWCF-v0 stroke and valve mode and SWCF-Forest-v0;
+  resets included, for SWCF-v0 stroke and valve mode and SWCF-Forest-v1;
   ``physics_efficiency`` = (simulated s per wall s of SWCF) / (that of raw mj_step).
 * variants: the 2 ms physics timestep (``physics_timestep=0.002``), the pure-Python
   substep loop (no numba) and the ellipsoid tyre.
@@ -313,7 +313,10 @@ def pid_episode(max_repeats: int, **extra_kwargs: Any) -> dict[str, Any]:
         else {"action_mode": "valve", "frame_skip": 10}
     )
     kwargs.update(extra_kwargs)
-    dt = kwargs.get("frame_skip", 20) * ASSUMPTIONS.timestep
+    ts = kwargs.get("physics_timestep") or ASSUMPTIONS.timestep
+    if "frame_skip" in kwargs:  # frame_skip counts physics timesteps: keep the policy's period
+        kwargs["frame_skip"] = int(round(kwargs["frame_skip"] * ASSUMPTIONS.timestep / ts))
+    dt = kwargs.get("frame_skip", 20) * ts
     env = gym.make("SWCF-v0", max_episode_steps=int(round(EPISODE_S / dt)), **kwargs)
     layout = env.unwrapped.observation_layout
     policy = PIDPolicy(env) if PIDPolicy is not None else None
@@ -665,12 +668,12 @@ def run_suite(
         log(f"round {r + 1}/{repeats}: raw mj_step, SWCF, Ant")
         raw1 = raw_mj_step_per_s(seconds)
         add("raw_mj_step_per_s", raw1)
-        rawf = raw_mj_step_per_s(seconds, env_id="SWCF-Forest-v0")
+        rawf = raw_mj_step_per_s(seconds, env_id="SWCF-Forest-v1")
         add("raw_mj_step_per_s.forest", rawf)
         for name, env_id, kw in (
             ("stroke", "SWCF-v0", {"action_mode": "stroke"}),
             ("valve", "SWCF-v0", {"action_mode": "valve"}),
-            ("forest", "SWCF-Forest-v0", {}),
+            ("forest", "SWCF-Forest-v1", {}),
         ):
             rate, dt = env_steps_per_s(env_id, seconds, **kw)
             add(f"swcf_steps_per_s.{name}", rate)

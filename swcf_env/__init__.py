@@ -2,7 +2,7 @@
 forestry chassis (SWC&F) with its electro-hydraulic cylinders in the loop.
 
 ``import swcf_env`` registers ``SWCF-v0`` (flat ground and one vertical step) and
-``SWCF-Forest-v0`` (a procedural forest course, new per seed) with Gymnasium: at once
+``SWCF-Forest-v1`` (a procedural forest course, new per reset) with Gymnasium: at once
 when Gymnasium is already imported, else as soon as it is (so ``import swcf_env`` itself
 imports neither Gymnasium nor NumPy, and stays fast).
 """
@@ -20,13 +20,13 @@ from swcf_env.params import ASSUMPTIONS
 EPISODE_STEPS = int(round(ASSUMPTIONS.episode_duration / ASSUMPTIONS.control_period))
 """Control steps per episode at the default frame_skip (11 s at 50 Hz)."""
 
-ENV_IDS: dict[str, str] = {"SWCF-v0": "step", "SWCF-Forest-v0": "forest"}
+ENV_IDS: dict[str, str] = {"SWCF-v0": "step", "SWCF-Forest-v1": "forest"}
 """Registered env id → its ``terrain`` keyword."""
 
 
 def episode_steps(frame_skip: int, timestep: float = ASSUMPTIONS.timestep) -> int:
-    """Control steps in one 11-s episode at ``frame_skip`` substeps of ``timestep`` (s);
-    pass it as ``max_episode_steps`` when changing ``frame_skip``."""
+    """Control steps in one 11-s episode at ``frame_skip`` substeps of ``timestep`` (s)
+    (the env truncates there itself)."""
     return int(round(ASSUMPTIONS.episode_duration / (frame_skip * timestep)))
 
 
@@ -39,8 +39,12 @@ def register_envs() -> None:
             register(
                 id=env_id,
                 entry_point="swcf_env.env:SWCFEnv",
-                max_episode_steps=EPISODE_STEPS,
+                max_episode_steps=None,  # the env truncates at 11 s of simulated time
                 kwargs={"terrain": terrain},
+                # Gymnasium's passive checker breaks every step after a failed first
+                # reset (its saved reset data stays None); the env's own checks and
+                # tests/test_env.py's check_env runs cover what it checks
+                disable_env_checker=True,
                 additional_wrappers=(
                     WrapperSpec("EpisodeMetricsInfo", "swcf_env.wrappers:EpisodeMetricsInfo", {}),
                 ),

@@ -2,7 +2,8 @@
 
 :class:`swcf_env.env.SWCFEnv` spends most of its non-physics time per control step on two
 jobs: turning a stroke action into target angles and servo commands
-(:meth:`SWCFEnv._apply_action`), and assembling the observation (:meth:`SWCFEnv._get_obs`).
+(:class:`swcf_env.actions.StrokeMap`), and assembling the observation
+(:class:`swcf_env.observation.Observer`).
 With numba installed both run as one compiled call each; the functions here do the same
 floating-point operations in the same order as the plain-Python/numpy code they replace
 (no fast-math): the observation is bit for bit the same, the target angles agree to
@@ -59,47 +60,31 @@ def stroke_command(
         command[k] = 1.0 if e > 1.0 else (-1.0 if e < -1.0 else e)
 
 
-def observe_step_terrain(
+def fill_observation(
     obs: np.ndarray,
+    heights: np.ndarray,
     ten_len: np.ndarray,
     ten_vel: np.ndarray,
     qpos: np.ndarray,
     leg_qpos: np.ndarray,
     qvel: np.ndarray,
-    lateral_dof: int,
-    xmat: np.ndarray,
-    base: np.ndarray,
+    rate_dof: int,
+    roll: float,
+    pitch: float,
+    cos_yaw: float,
+    sin_yaw: float,
+    base_z: float,
     vel6: np.ndarray,
     forces: np.ndarray,
     threshold: float,
-    offsets: np.ndarray,
-    profile_start: float,
-    face_x: float,
-    top_length: float,
-    width: float,
-    height: float,
-) -> tuple[float, float, float]:
-    """Write observation entries 0 … 36 + len(offsets) on a step terrain; return the
-    frame's (roll, pitch, yaw), rad.
+) -> None:
+    """Write observation entries 0 … 36 + len(heights) − 2 (the numpy branch of
+    :meth:`swcf_env.observation.Observer.observe`, compiled).
 
-    The same quantities and operations as :meth:`swcf_env.env.SWCFEnv._get_obs`:
-    cylinder lengths and rates, leg angles, roll, pitch (ZYX from the frame's rotation
-    ``xmat``, row-major), the roll/pitch rates ``qvel[lateral_dof : lateral_dof + 2]``,
-    base height above the ground under it, forward speed (``vel6``: the base site's
-    world [angular, linear] velocity, rotated by yaw), contact flags, wheel forces (N)
-    and the terrain profile ahead (:meth:`swcf_env.terrain.StepTerrain.heights`)."""
-    roll = math.atan2(xmat[7], xmat[8])
-    pitch = math.asin(max(-1.0, min(1.0, -xmat[6])))
-    yaw = math.atan2(xmat[3], xmat[0])
-    c = math.cos(yaw)
-    sn = math.sin(yaw)
-    bx = base[0]
-    by = base[1]
-    lo = face_x
-    hi = face_x + top_length
-    half = 0.5 * width
-    # the ground under the base origin, as StepTerrain.heights computes it
-    ground = height if (lo <= bx <= hi and abs(by) <= half) else 0.0
+    ``heights``: terrain heights (m) at the profile points, then under the base origin
+    (from :meth:`swcf_env.terrain.Terrain.heights`); ``vel6``: the base origin's world
+    [angular, linear] velocity; ``forces``: wheel normal forces, N."""
+    ground = heights[heights.shape[0] - 1]
     for k in range(6):
         obs[k] = ten_len[k]
         obs[6 + k] = ten_vel[k]
@@ -109,36 +94,30 @@ def observe_step_terrain(
         obs[30 + k] = f
     obs[18] = roll
     obs[19] = pitch
-    obs[20] = qvel[lateral_dof]
-    obs[21] = qvel[lateral_dof + 1]
-    obs[22] = base[2] - ground
-    obs[23] = vel6[3] * c + vel6[4] * sn
-    x0 = bx + profile_start * c
-    y0 = by + profile_start * sn
-    for k in range(offsets.shape[0]):
-        x = offsets[k] * c + x0
-        y = offsets[k] * sn + y0
-        h = height if (lo <= x <= hi and abs(y) <= half) else 0.0
-        obs[36 + k] = h - ground
-    return roll, pitch, yaw
+    obs[20] = qvel[rate_dof]
+    obs[21] = qvel[rate_dof + 1]
+    obs[22] = base_z - ground
+    obs[23] = vel6[3] * cos_yaw + vel6[4] * sin_yaw
+    for k in range(heights.shape[0] - 1):
+        obs[36 + k] = heights[k] - ground
 
 
 class Kernels(NamedTuple):
     """The compiled helpers (numba dispatchers with this module's signatures)."""
 
     stroke_command: Any
-    observe_step_terrain: Any
+    fill_observation: Any
 
 
 _KERNELS: Kernels | None | bool = None
 
 
 def kernels() -> Kernels | None:
-    """The numba-compiled :func:`stroke_command` and :func:`observe_step_terrain`, or
+    """The numba-compiled :func:`stroke_command` and :func:`fill_observation`, or
     ``None`` without numba or with ``SWCF_NUMBA=0`` (compiled once per process, cached on
     disk by numba)."""
     global _KERNELS
     if _KERNELS is None:
-        compiled = jit_all(stroke_command, observe_step_terrain)
+        compiled = jit_all(stroke_command, fill_observation)
         _KERNELS = Kernels(*compiled) if compiled is not None else False
     return _KERNELS or None

@@ -259,3 +259,54 @@ def observation_indices(fault: SensorFault, layout: Any) -> np.ndarray:
 def describe(fault: Fault) -> dict[str, Any]:
     """A plain dict of a fault for ``info["faults"]``: ``kind`` plus its fields."""
     return {"kind": fault.kind, **dataclasses.asdict(fault)}
+
+
+class FaultSchedule:
+    """The faults of one episode: switches the hydraulic ones on at their start time
+    (through the physics' fault hooks; they stay on until the next reset) and applies the
+    sensor ones to observations inside their windows."""
+
+    def __init__(self, faults: tuple[Fault, ...], layout: Any) -> None:
+        """``layout``: the env's observation layout (names the sensor faults' entries);
+        raises ValueError for an entry not in it, before anything changes."""
+        self.faults = faults
+        self.started = [False] * len(faults)
+        self.sensor = [
+            (f, observation_indices(f, layout)) for f in faults if isinstance(f, SensorFault)
+        ]
+
+    def start(self, physics: Any, t: float) -> None:
+        """Switch on the hydraulic faults whose ``start_s`` ≤ ``t`` (episode time, s, at
+        the start of the coming control step)."""
+        p = physics
+        for i, f in enumerate(self.faults):
+            if self.started[i] or f.start_s > t + TIME_TOL:
+                continue
+            self.started[i] = True
+            if isinstance(f, StuckValve):
+                ov = p.valve_override
+                ov[f.cylinder] = f.voltage_v
+                p.set_valve_override(ov)
+            elif isinstance(f, SupplyPressureDrop):
+                p.set_supply_pressure(p.bank.supply_pressure_pa * (1.0 - f.fraction))
+            elif isinstance(f, Leak):
+                extra = p.bank.extra_leakage_m3_s_pa
+                extra[f.cylinder] += f.leakage_m3_s_pa
+                p.set_extra_leakage(extra)
+
+    def corrupt(self, obs: np.ndarray, t: float, rng: np.random.Generator) -> None:
+        """Apply the sensor faults active at episode time ``t`` (s) to ``obs`` in place."""
+        for f, idx in self.sensor:
+            if f.active(t):
+                if f.mode == "zeros":
+                    obs[idx] = 0.0
+                else:
+                    obs[idx] += f.noise_std * rng.standard_normal(idx.size)
+
+    def active(self, t: float) -> list[dict[str, Any]]:
+        """The faults acting at episode time ``t`` (s), as :func:`describe` dicts."""
+        out = []
+        for f, started in zip(self.faults, self.started, strict=True):
+            if f.active(t) if isinstance(f, SensorFault) else started:
+                out.append(describe(f))
+        return out

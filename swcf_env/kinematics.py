@@ -22,7 +22,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq
 
-from swcf_env.params import ASSUMPTIONS, GEOMETRY, Assumptions, Geometry, check_mechanism
+from swcf_env.params import (
+    ASSUMPTIONS,
+    CYLINDER_MECHANISMS,
+    GEOMETRY,
+    Assumptions,
+    Geometry,
+    check_mechanism,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -523,7 +530,7 @@ class CylinderMap:
 
     def __init__(
         self,
-        mechanisms: tuple[str, ...] = ("AC", "AC", "DF", "DF", "KL", "KL"),
+        mechanisms: tuple[str, ...] = CYLINDER_MECHANISMS,
         geometry: Geometry = GEOMETRY,
     ) -> None:
         sides = np.array([triangle_sides(m, geometry) for m in mechanisms])

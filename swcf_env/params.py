@@ -30,6 +30,10 @@ MECHANISMS: tuple[str, ...] = ("AC", "DF", "KL")
 DF = THRW&M (herringbone leg on the front-wheel leg), KL = TRW&M (rear-wheel
 leg on the frame)."""
 
+CYLINDER_MECHANISMS: tuple[str, ...] = ("AC", "AC", "DF", "DF", "KL", "KL")
+"""The project's cylinder order (every array of six cylinders): AC left, AC right, DF left,
+DF right, KL left, KL right — the mechanism of each."""
+
 
 @dataclass(frozen=True)
 class Geometry:

@@ -24,7 +24,9 @@ No task logic (reward, success) lives here.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -35,18 +37,41 @@ from swcf_env.hydraulics.bank import CylinderBank
 from swcf_env.hydraulics.transfer import amplifier_gain
 from swcf_env.model.builder import build_model
 from swcf_env.model.handles import ChassisHandles, wheel_normal_forces
-from swcf_env.params import ASSUMPTIONS, HYDRAULICS, Assumptions, HydraulicParams
-
-CYLINDER_MECHANISMS: tuple[str, ...] = ("AC", "AC", "DF", "DF", "KL", "KL")
-"""Mechanism of each of the six cylinders, in the project's cylinder order
-(AC left, AC right, DF left, DF right, KL left, KL right)."""
-
+from swcf_env.params import (
+    ASSUMPTIONS,
+    CYLINDER_MECHANISMS,
+    HYDRAULICS,
+    Assumptions,
+    HydraulicParams,
+)
 
 MAX_TIMESTEP = 0.002
 """Largest physics timestep offered, s (1 ms default; 2 ms passes the held-pose and
 bang-bang stability tests, tests/test_fast_path.py)."""
 MIN_TIMESTEP = 1.0e-4
 """Smallest physics timestep offered, s."""
+
+
+class LiveArrays(NamedTuple):
+    """Views of the state that :meth:`ChassisPhysics.advance` updates in place (read them,
+    never write): for compiled readers that take arrays once per episode."""
+
+    cylinder_length: np.ndarray
+    """Six cylinder lengths, m (a view of ``MjData.ten_length``)."""
+    cylinder_velocity: np.ndarray
+    """Six cylinder extension rates, m/s."""
+    qpos: np.ndarray
+    qvel: np.ndarray
+    leg_qpos_adr: np.ndarray
+    """``qpos`` addresses of θ1 L/R, θ3 L/R, θ9 L/R (contiguous intp)."""
+    roll_rate_dof: int
+    """``qvel`` address of the frame's roll rate (pitch rate follows), rad/s."""
+    frame_xmat: np.ndarray
+    """The frame's rotation matrix, row-major (9,)."""
+    base_position: np.ndarray
+    """World position of the base origin, m (3,)."""
+    wheel_normal_force: np.ndarray
+    """Mean wheel normal forces over the last :meth:`ChassisPhysics.advance`, N (6,)."""
 
 
 class PhysicsDivergedError(RuntimeError):
@@ -122,6 +147,13 @@ class ChassisPhysics:
         self._v_com = d.subtree_com[h.frame_body_id]
         self._v_base = d.site_xpos[h.base_site_id]
         self._v_ten_len = d.ten_length[self._ten_sl] if self._ten_sl is not None else None
+        self._wheel_sites = np.asarray(h.wheel_site_ids)
+        m = self.model
+        self._nominal = {
+            "friction": m.geom_friction.copy(),
+            "mass": m.body_mass.copy(),
+            "inertia": m.body_inertia.copy(),
+        }
         W = mujoco.mjtWarning
         self._bad_warnings = tuple(
             (int(w), name)
@@ -259,6 +291,86 @@ class ChassisPhysics:
         if n:
             self.advance(n, mode="stroke")
         self.wheel_speed_cmd[:] = self.assumptions.wheel_speed
+
+    # ------------------------------------------------------------------ public read API
+    def live_arrays(self) -> LiveArrays | None:
+        """Views of the per-step state (:class:`LiveArrays`), or ``None`` where the cylinder
+        tendons are not one contiguous block (then read through the copying methods)."""
+        if self._v_ten_len is None:
+            return None
+        d = self.data
+        return LiveArrays(
+            self._v_ten_len, d.ten_velocity[self._ten_sl], d.qpos, d.qvel,
+            np.ascontiguousarray(self._leg_qpos), int(self.handles.root_dof_adr + 3),
+            self._v_frame_xmat, self._v_base, self._force_mean,
+        )  # fmt: skip
+
+    @property
+    def leg_qpos_adr(self) -> tuple[int, ...]:
+        """``qpos`` addresses of the six leg angles (cylinder order)."""
+        return tuple(self._leg_list)
+
+    def x_velocity(self) -> float:
+        """World-x velocity of the base origin (the frame's free joint), m/s: the course
+        runs along +x, so this is the chassis' progress rate."""
+        return float(self.data.qvel[self.handles.root_dof_adr])
+
+    def roll_pitch_rates(self) -> np.ndarray:
+        """Frame roll and pitch rates (body frame), rad/s."""
+        a = self.handles.root_dof_adr + 3
+        return self.data.qvel[a : a + 2].copy()
+
+    def base_velocity(self, out: np.ndarray | None = None) -> np.ndarray:
+        """World ``[angular (rad/s), linear (m/s)]`` velocity of the base origin (6,),
+        written into ``out`` when given."""
+        out = np.zeros(6) if out is None else out
+        mujoco.mj_objectVelocity(
+            self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self.handles.base_site_id, out, 0
+        )
+        return out
+
+    def wheel_positions(self) -> np.ndarray:
+        """World positions of the six wheel centres (6, 3), m, wheel order."""
+        return self.data.site_xpos[self._wheel_sites]
+
+    def body_terrain_contact(self) -> bool:
+        """True if the frame or a leg (anything but a tyre) touches the terrain."""
+        return self.handles.body_terrain_contact(self.model, self.data)
+
+    def shift_along_x(self, dx: float) -> None:
+        """Move the chassis ``dx`` m along world x (reset noise), then ``mj_forward``."""
+        self.data.qpos[self.handles.root_qpos_adr] += dx
+        mujoco.mj_forward(self.model, self.data)
+
+    def recover_from_divergence(self) -> None:
+        """Leave a finite state behind after divergence: the initial pose, bank reset."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.handles.set_initial_pose(self.model, self.data)
+        self.bank.reset()
+        mujoco.mj_forward(self.model, self.data)
+
+    def randomize(self, rng: np.random.Generator, spreads: dict[str, float]) -> None:
+        """Restore the nominal model, then scale it by uniform draws from ``rng`` within the
+        relative ``spreads`` (keys ``friction``, ``mass``, ``supply_pressure``,
+        ``bulk_modulus``; the last two rebuild the bank)."""
+        m = self.model
+        m.geom_friction[:] = self._nominal["friction"]
+        m.body_mass[:] = self._nominal["mass"]
+        m.body_inertia[:] = self._nominal["inertia"]
+        if s := spreads.get("friction", 0.0):
+            m.geom_friction[:, 0] *= rng.uniform(1 - s, 1 + s)
+        if s := spreads.get("mass", 0.0):
+            scale = rng.uniform(1 - s, 1 + s, m.nbody)
+            m.body_mass[:] *= scale
+            m.body_inertia[:] *= scale[:, None]
+        ps = spreads.get("supply_pressure", 0.0)
+        be = spreads.get("bulk_modulus", 0.0)
+        if ps or be:
+            hyd, asm = self.hydraulics, self.assumptions
+            self.rebuild_bank(
+                dataclasses.replace(hyd, beta_e=hyd.beta_e * rng.uniform(1 - be, 1 + be)),
+                asm.replace(supply_pressure=asm.supply_pressure * rng.uniform(1 - ps, 1 + ps)),
+            )
 
     @property
     def time(self) -> float:

@@ -13,6 +13,7 @@ import importlib
 import os
 import subprocess
 import sys
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -77,8 +78,11 @@ def gl_backend() -> str | None:
     return _state.get("backend")
 
 
-def make_renderer(model: mujoco.MjModel, width: int = 640, height: int = 480) -> mujoco.Renderer:
-    """A :class:`mujoco.Renderer` (pixels) after selecting a headless backend.
+def make_renderer(
+    model: mujoco.MjModel, width: int = 640, height: int = 480, max_geom: int = 10000
+) -> mujoco.Renderer:
+    """A :class:`mujoco.Renderer` (pixels; at most ``max_geom`` geoms in its scene) after
+    selecting a headless backend.
 
     Raises ``RuntimeError`` when no OpenGL backend works.  The caller closes it.
     """
@@ -87,7 +91,7 @@ def make_renderer(model: mujoco.MjModel, width: int = 640, height: int = 480) ->
             "no OpenGL backend for offscreen rendering (tried MUJOCO_GL, egl, osmesa); "
             "install libegl-mesa0 libgl1-mesa-dri or libosmesa6"
         )
-    return mujoco.Renderer(model, height=height, width=width)
+    return mujoco.Renderer(model, height=height, width=width, max_geom=max_geom)
 
 
 def render_image(
@@ -104,3 +108,66 @@ def render_image(
         return renderer.render().copy()
     finally:
         renderer.close()
+
+
+CAMERA_FIELDS = ("type", "fixedcamid", "trackbodyid", "lookat", "distance", "azimuth",
+                 "elevation", "orthographic")  # fmt: skip
+"""Keys of ``default_camera_config`` (attributes of ``mujoco.MjvCamera``)."""
+
+
+def check_camera(model: mujoco.MjModel, config: Any) -> None:
+    """Raise ValueError unless ``config``'s camera keywords (``camera_id``,
+    ``camera_name``, ``default_camera_config``, ``visual_options``) fit ``model``."""
+    c, m = config, model
+    if c.camera_id is not None and c.camera_id >= m.ncam:
+        raise ValueError(f"camera_id must be in [-1, {m.ncam - 1}], got {c.camera_id}")
+    cams = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(m.ncam)]
+    if c.camera_name is not None and c.camera_name not in cams:
+        raise ValueError(f"camera_name must be one of {cams} or None, got {c.camera_name!r}")
+    bad = sorted(set(c.default_camera_config or {}) - set(CAMERA_FIELDS))
+    if bad:
+        raise ValueError(f"default_camera_config keys must be in {CAMERA_FIELDS}, got {bad}")
+    for flag in c.visual_options or {}:
+        try:
+            ok = not isinstance(flag, bool) and 0 <= int(flag) < int(mujoco.mjtVisFlag.mjNVISFLAG)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ValueError(f"visual_options keys must be mujoco.mjtVisFlag, got {flag!r}")
+
+
+def camera(model: mujoco.MjModel, config: Any) -> int | str | mujoco.MjvCamera:
+    """The camera ``config`` names (``camera_id`` ≥ 0, else ``camera_name``), or MuJoCo's
+    free camera with ``default_camera_config`` applied."""
+    c = config
+    if c.camera_id is not None and c.camera_id >= 0:
+        return c.camera_id
+    if c.camera_name is not None:
+        return c.camera_name
+    cam = mujoco.MjvCamera()
+    mujoco.mjv_defaultFreeCamera(model, cam)
+    for k, v in (c.default_camera_config or {}).items():
+        if k == "lookat":
+            cam.lookat[:] = v
+        else:
+            setattr(cam, k, v)
+    return cam
+
+
+def scene_option(config: Any) -> mujoco.MjvOption:
+    """A ``mujoco.MjvOption`` with ``config.visual_options`` ({mjtVisFlag: bool}) set."""
+    opt = mujoco.MjvOption()
+    for flag, on in (config.visual_options or {}).items():
+        opt.flags[int(flag)] = bool(on)
+    return opt
+
+
+def check_display() -> None:
+    """Raise RuntimeError where the passive viewer (GLFW) cannot open a window."""
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise RuntimeError(
+            "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is unset); "
+            "use render_mode='rgb_array' with MUJOCO_GL=egl or osmesa for headless rendering"
+        )

@@ -1,6 +1,7 @@
-"""The crossing task: reward terms, success, termination and the paper's metrics.
+"""The crossing task: reward terms, success, termination, progress and the paper's metrics.
 
-Pure numpy on quantities the physics layer measures; no MuJoCo here.
+Pure numpy on quantities the physics layer measures (its public methods); no MuJoCo here.
+:class:`CrossingTask` is the task object the env delegates to.
 
 The paper's metrics (§5, Figs. 13–15), as we compute them for one episode:
 
@@ -31,7 +32,9 @@ The paper's metrics (§5, Figs. 13–15), as we compute them for one episode:
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -49,7 +52,7 @@ class RewardWeights:
     """
 
     forward_reward_weight: float = 1.0
-    """× forward base velocity (m/s)."""
+    """× world-x velocity of the base origin (m/s, ``info["x_velocity"]``)."""
     success_reward: float = 100.0
     """Paid once, the first step the crossing succeeds."""
     com_cost_weight: float = 5.0
@@ -65,14 +68,17 @@ class RewardWeights:
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
-            if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+            if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+                raise TypeError(f"{name} must be a finite number ≥ 0, got {value!r}")
+            if not math.isfinite(value) or value < 0:
                 raise ValueError(f"{name} must be a finite number ≥ 0, got {value!r}")
+            object.__setattr__(self, name, float(value))
 
 
 def reward_terms(
     weights: RewardWeights,
     *,
-    forward_velocity: float,
+    x_velocity: float,
     com_vertical_velocity: float,
     roll: float,
     pitch: float,
@@ -95,7 +101,7 @@ def reward_terms(
     else:
         mean_sq = float(np.mean(np.square(valve_command)))
     return {
-        "reward_forward": weights.forward_reward_weight * forward_velocity,
+        "reward_forward": weights.forward_reward_weight * x_velocity,
         "reward_success": weights.success_reward if newly_successful else 0.0,
         "reward_com": -weights.com_cost_weight * com_vertical_velocity**2,
         "reward_tilt": -weights.tilt_cost_weight * (roll * roll + pitch * pitch),
@@ -255,3 +261,132 @@ class EpisodeRecorder:
             "crossing_time_s": float(crossing),
             "duration_s": float(self.time[-1]),
         }
+
+
+UPRIGHT_ANGLE = math.radians(10.0)
+"""Success needs |roll| and |pitch| below this, rad."""
+TOUCH_TOL = 0.01
+"""Reach beyond the tyre radius within which a wheel touches an obstacle, m."""
+END_STOP_MARGIN = 1e-3
+"""A cylinder within this of a stroke end counts as at the end stop, m."""
+
+
+class CrossingTask:
+    """The crossing task on one physics and terrain: reward terms, success, termination,
+    course progress and the paper's metrics (:class:`EpisodeRecorder`).
+
+    Reads the physics only through its public methods.  Success: every wheel centre past
+    the terrain's goal line (:attr:`~swcf_env.terrain.Terrain.goal_x`: the step face, or
+    the forest course's finish line) and resting on the terrain there, the frame upright;
+    termination: |roll| or |pitch| over ``tip_over_angle`` (rad), or a frame/leg contact
+    with the terrain.
+    """
+
+    def __init__(
+        self, physics: Any, terrain: Any, weights: RewardWeights, tip_over_angle: float
+    ) -> None:
+        self.physics, self.terrain = physics, terrain
+        self.weights, self.tip_over_angle = weights, float(tip_over_angle)
+        self.radius = physics.assumptions.wheel_radius
+        self._end_lo = (physics.stroke_min + END_STOP_MARGIN).tolist()
+        self._end_hi = (physics.stroke_max - END_STOP_MARGIN).tolist()
+        # the step's crossing starts when a wheel's leading edge reaches its face, lifted
+        # clear or not (x + radius + tol ≥ face; 1e-9 absorbs rounding)
+        face = getattr(terrain, "face_x", None)
+        self._face = None if face is None else float(face)
+        self._reach = self.radius + TOUCH_TOL + 1e-9
+        start = getattr(getattr(terrain, "config", None), "clear_start", None)
+        self.course_start = 0.0 if start is None else float(start)
+        ends = getattr(terrain, "obstacle_ends_x", None)
+        self._ends = np.sort(ends()) if callable(ends) else np.zeros(0)
+        self.recorder: EpisodeRecorder | None = None
+        self.success = False
+
+    def reset(self, dt: float, rise_m: float) -> None:
+        """Start an episode of control period ``dt`` (s) on a step of ``rise_m`` (m)."""
+        self.recorder = EpisodeRecorder(dt=dt, rise_m=rise_m)
+        self.success = False
+
+    def failure(self, rpy: tuple[float, float, float]) -> str | None:
+        """``"tip_over"``, ``"frame_contact"`` or ``None`` for the frame's (roll, pitch,
+        yaw), rad."""
+        if abs(rpy[0]) > self.tip_over_angle or abs(rpy[1]) > self.tip_over_angle:
+            return "tip_over"
+        if self.physics.body_terrain_contact():
+            return "frame_contact"
+        return None
+
+    def is_success(self, rpy: tuple[float, float, float]) -> bool:
+        """All wheels past the goal line and on the terrain there, the frame upright."""
+        if not (abs(rpy[0]) < UPRIGHT_ANGLE and abs(rpy[1]) < UPRIGHT_ANGLE):
+            return False
+        return self.terrain.all_on_top(self.physics.wheel_positions(), self.radius)
+
+    def touching_obstacle(self) -> bool:
+        """True once a wheel reaches an obstacle (on a step: its face)."""
+        w = self.physics.wheel_positions()
+        if self._face is not None:
+            return float(w[:, 0].max()) + self._reach >= self._face
+        return bool(self.terrain.any_touching(w, self.radius, TOUCH_TOL))
+
+    def pairs_past(self) -> int:
+        """Wheel pairs (from the front) with both centres past the goal line."""
+        x = self.physics.wheel_positions()[:, 0]
+        goal = self.terrain.goal_x
+        n = 0
+        while n < 3 and x[2 * n] >= goal and x[2 * n + 1] >= goal:
+            n += 1
+        return n
+
+    def end_stops(self) -> int:
+        """Number of cylinders within :data:`END_STOP_MARGIN` of a stroke end."""
+        n = 0
+        for x, lo, hi in zip(
+            self.physics.cylinder_lengths_list(), self._end_lo, self._end_hi, strict=True
+        ):
+            if x < lo or x > hi:
+                n += 1
+        return n
+
+    def progress(self) -> tuple[float, int]:
+        """``(distance of the rearmost wheel centre past the course start, m (≥ 0),
+        course elements whose far end it has passed)``."""
+        x = float(self.physics.wheel_positions()[:, 0].min())
+        return max(0.0, x - self.course_start), int(np.searchsorted(self._ends, x))
+
+    def step(
+        self,
+        *,
+        t: float,
+        rpy: tuple[float, float, float],
+        x_velocity: float,
+        com_z_before: float,
+        dt: float,
+        valve_command: list[float],
+        failure: str | None,
+    ) -> dict[str, float]:
+        """Score one control step ending at episode time ``t`` (s); record it; return the
+        reward terms (their sum is the reward). ``failure``: from :meth:`failure` or a
+        divergence."""
+        p = self.physics
+        com_z = p.com_height()
+        success = failure is None and self.is_success(rpy)
+        newly = success and not self.success
+        self.success = self.success or success
+        terms = reward_terms(
+            self.weights,
+            x_velocity=x_velocity,
+            com_vertical_velocity=(com_z - com_z_before) / dt,
+            roll=rpy[0],
+            pitch=rpy[1],
+            valve_command=valve_command,
+            end_stops=self.end_stops(),
+            newly_successful=newly,
+            tipped=failure is not None,
+        )
+        rec = self.recorder
+        # the recorder only reads the contact flag until the first contact
+        touching = rec.first_contact_time is None and self.touching_obstacle()
+        rec.record(t, com_z, rpy[0], rpy[1], p.wheel_normal_forces(), touching, self.success,
+                   self.pairs_past())  # fmt: skip
+        return terms

@@ -279,20 +279,6 @@ class StepTerrain(Terrain):
         )
         return np.where(on, self.obstacle_height, 0.0)
 
-    def all_on_top(self, wheel_positions: ArrayLike, radius: float, tol: float = 0.05) -> bool:
-        """:meth:`Terrain.all_on_top` in plain floats (the env asks it every step): the same
-        comparisons as :meth:`heights` per wheel centre, stopping at the first that fails."""
-        lo, hi = self.face_x, self.face_x + self.top_length
-        half, h, goal = 0.5 * self.width, self.obstacle_height, self.goal_x
-        reach = radius + tol
-        for x, y, z in np.atleast_2d(np.asarray(wheel_positions, dtype=float)).tolist():
-            if not x >= goal:
-                return False
-            ground = h if (lo <= x <= hi and abs(y) <= half) else 0.0
-            if not z - ground <= reach:
-                return False
-        return True
-
 
 @dataclass(frozen=True)
 class ForestConfig:
@@ -487,6 +473,17 @@ class ForestTerrain(Terrain):
     def goal_x(self) -> float:
         """End of the obstacle course (``clear_start + course_length``), m."""
         return self.config.clear_start + self.config.course_length
+
+    def obstacle_ends_x(self) -> FloatArray:
+        """World x (m) of the far end of each course element (boxes, ramps, logs, stumps),
+        from its centre and half extents along x."""
+        b, r, lg, st = self.boxes, self.ramps, self.logs, self.stumps
+        return np.concatenate([
+            b[:, 0] + np.abs(b[:, 3] * np.cos(b[:, 6])) + np.abs(b[:, 4] * np.sin(b[:, 6])),
+            r[:, 0] + np.abs(r[:, 3] * np.cos(r[:, 6])) + np.abs(r[:, 5] * np.sin(r[:, 6])),
+            lg[:, 0] + np.abs(lg[:, 4] * np.sin(lg[:, 5])) + lg[:, 3],
+            st[:, 0] + st[:, 2],
+        ])  # fmt: skip
 
     # --- MuJoCo geoms --------------------------------------------------------
     def add_to_spec(self, spec: mujoco.MjSpec) -> None:

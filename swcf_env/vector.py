@@ -49,18 +49,18 @@ _ARRAY_KEYS: tuple[tuple[str, int], ...] = (
     ("wheel_normal_force_n", 6),
 )
 _FLOAT_KEYS = (
-    "x_position", "reward_forward", "reward_success", "reward_com", "reward_tilt",
-    "reward_effort", "reward_end_stop", "reward_tip_over",
+    "x_position", "x_velocity", "course_progress_m", "reward_forward", "reward_success",
+    "reward_com", "reward_tilt", "reward_effort", "reward_end_stop", "reward_tip_over",
 )  # fmt: skip
 STEP_INFO_KEYS: tuple[str, ...] = (
-    *(k for k, _ in _ARRAY_KEYS), "x_position", "is_success", "action_clipped", "failure",
-    "faults", *_FLOAT_KEYS[1:],
+    *(k for k, _ in _ARRAY_KEYS), *_FLOAT_KEYS[:3], "obstacles_passed", "is_success",
+    "action_clipped", "failure", "faults", *_FLOAT_KEYS[3:],
 )  # fmt: skip
 """The keys of an ordinary ``SWCF`` step info, in the env's order (shared memory path)."""
 _yield = getattr(os, "sched_yield", lambda: None)
 """Spin loops yield the core each round: on a busy machine the process being waited for
 may need it."""
-_N_PACKED = sum(n for _, n in _ARRAY_KEYS) + len(_FLOAT_KEYS) + 2
+_N_PACKED = sum(n for _, n in _ARRAY_KEYS) + len(_FLOAT_KEYS) + 3
 _STEP_KEYS_SET = frozenset(STEP_INFO_KEYS)
 
 
@@ -86,6 +86,7 @@ def pack_info(info: dict[str, Any], out: np.ndarray) -> None:
         i += 1
     out[i] = info["is_success"]
     out[i + 1] = info["action_clipped"]
+    out[i + 2] = info["obstacles_passed"]
 
 
 class _Shared:
@@ -451,6 +452,7 @@ class SWCFVectorEnv(VectorEnv):
             col += 1
         values["is_success"] = packed[:, col] != 0.0
         values["action_clipped"] = packed[:, col + 1].astype(int)
+        values["obstacles_passed"] = packed[:, col + 2].astype(int)
         none = np.full(n, None, dtype=object)
         faults = np.full(n, None, dtype=object)
         for i in np.flatnonzero(rows).tolist():

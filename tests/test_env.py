@@ -23,14 +23,13 @@ def test_both_ids_make_the_same_env() -> None:
     a = gym.make("SWCF-v0")
     b = gym.make("swcf_env:SWCF-v0")
     assert type(a.unwrapped) is type(b.unwrapped)
-    assert a.spec.max_episode_steps == swcf_env.EPISODE_STEPS
+    assert a.spec.max_episode_steps is None  # the env itself truncates at 11 s
     assert a.unwrapped.dt == pytest.approx(0.02)
-    assert a.spec.max_episode_steps * a.unwrapped.dt == pytest.approx(11.0)
     a.close()
     b.close()
 
 
-@pytest.mark.parametrize("env_id", ["SWCF-v0", "SWCF-Forest-v0"])
+@pytest.mark.parametrize("env_id", ["SWCF-v0", "SWCF-Forest-v1"])
 @pytest.mark.parametrize("action_mode", ["stroke", "valve"])
 def test_gymnasium_and_sb3_env_checkers_pass(env_id: str, action_mode: str) -> None:
     from gymnasium.utils.env_checker import check_env
@@ -64,7 +63,7 @@ def test_seeded_resets_are_bitwise_reproducible(env: gym.Env) -> None:
 
 
 def test_forest_course_depends_on_seed_and_is_reproduced_by_reset() -> None:
-    e = gym.make("SWCF-Forest-v0")
+    e = gym.make("SWCF-Forest-v1")
     o1, _ = e.reset(seed=11)
     o2, _ = e.reset(seed=12)
     o3, _ = e.reset(seed=11)
@@ -120,10 +119,11 @@ def test_stroke_step_settles_at_the_cosine_law_angle(env: gym.Env) -> None:
     commanded length (the servo's dynamics: tests/test_hydraulic_rig.py)."""
     u = env.unwrapped
     env.reset(seed=0)
+    l0 = u.physics.cylinder_lengths()  # a zero action holds the lengths at reset
     action = np.zeros(6, dtype=np.float32)
     action[4:6] = 0.3  # extend KL: the rear leg swings down, lifting the frame's rear
     lo, hi = kin.stroke_limits("KL")
-    target_len = u._reset_lengths[4] + 0.3 * (hi - u._reset_lengths[4])
+    target_len = l0[4] + 0.3 * (hi - l0[4])
     target = float(kin.cylinder_to_angle("KL", target_len))
     for _ in range(150):
         env.step(action)

@@ -1,9 +1,10 @@
-"""The env's per-step fast paths give exactly what the plain expressions give.
+"""The per-step pieces (observation, action check and map, task rules) give exactly
+what the plain expressions give.
 
-``SWCFEnv.step`` computes its pieces with plain floats, views of MjData made once and
-buffers (see swcf_env/env.py).  Each test rebuilds one piece from the public helpers
-(terrain heights, ``any_touching``, the numpy expressions the code comments name) and
-asserts bitwise equality, on random states and on the edge cases of the shortcut.
+The observer, the action map and the task compute with plain floats, views of MjData
+and, with numba, compiled kernels behind one method each.  Each test rebuilds one piece
+from the public helpers (terrain heights, ``any_touching``, the numpy expressions the
+code comments name) and asserts bitwise equality, on random states and edge cases.
 """
 
 from __future__ import annotations
@@ -19,10 +20,10 @@ from gymnasium import spaces
 
 import swcf_env  # noqa: F401  (registers the envs)
 from swcf_env import fast_step
-from swcf_env.env import CONTACT_THRESHOLD_N, ActionBox
+from swcf_env.actions import ActionBox, ActionMap, check_action
+from swcf_env.observation import CONTACT_THRESHOLD_N
 from swcf_env.params import ASSUMPTIONS
 from swcf_env.task import RewardWeights, reward_terms
-from swcf_env.terrain import Terrain
 
 
 @pytest.fixture(scope="module")
@@ -40,8 +41,8 @@ def _reference_obs(u) -> np.ndarray:  # noqa: ANN001 - the unwrapped SWCFEnv
     c, sn = math.cos(yaw), math.sin(yaw)
     offs = np.arange(u.profile_points, dtype=float) * u.profile_spacing
     x0, y0 = base[0] + u.profile_start * c, base[1] + u.profile_start * sn
-    prof = u._terrain.heights(x0 + offs * c, y0 + offs * sn)
-    ground = float(u._terrain.heights(base[0], base[1]))
+    prof = u.terrain.heights(x0 + offs * c, y0 + offs * sn)
+    ground = float(u.terrain.heights(base[0], base[1]))
     vel = np.zeros(6)
     mujoco.mj_objectVelocity(u.model, d, mujoco.mjtObj.mjOBJ_SITE, p.handles.base_site_id, vel, 0)
     forces = p.wheel_normal_forces()
@@ -65,7 +66,7 @@ def _wheel_sites(u):  # noqa: ANN001, ANN202 - the unwrapped SWCFEnv
     """After a reset: yields ``(wheel-site positions now (6, 3), place)``; ``place(w)``
     writes ``w`` into MjData's wheel sites; every site position is restored after."""
     u.reset(seed=0)
-    d, ids = u.data, u._wheel_site_ids
+    d, ids = u.data, np.asarray(u.physics.handles.wheel_site_ids)
     saved = d.site_xpos.copy()
 
     def place(w: np.ndarray) -> None:
@@ -90,7 +91,7 @@ def test_observation_is_the_plain_computation(kwargs: dict, monkeypatch) -> None
     with the compiled observation (swcf_env.fast_step, numba) and without it."""
     if kwargs.pop("python", False):
         monkeypatch.setattr(fast_step, "_KERNELS", False)
-    env_id = "SWCF-Forest-v0" if kwargs.pop("terrain", None) == "forest" else "SWCF-v0"
+    env_id = "SWCF-Forest-v1" if kwargs.pop("terrain", None) == "forest" else "SWCF-v0"
     e = gym.make(env_id, **kwargs)
     u = e.unwrapped
     obs, _ = e.reset(seed=1)
@@ -106,33 +107,12 @@ def test_observation_is_the_plain_computation(kwargs: dict, monkeypatch) -> None
     e.close()
 
 
-def test_step_terrain_heights_fast_path_equals_terrain_heights(env: gym.Env) -> None:
-    """The buffered step-terrain heights equal StepTerrain.heights, also exactly on the
-    face, the far end and the lateral edges."""
-    u = env.unwrapped
-    u.reset(seed=0)
-    t = u._terrain
-    rng = np.random.default_rng(0)
-    n = u.profile_points + 1
-    edges_x = [t.face_x, t.face_x + t.top_length, np.nextafter(t.face_x, -np.inf)]
-    edges_y = [0.5 * t.width, -0.5 * t.width, np.nextafter(0.5 * t.width, np.inf)]
-    for k in range(200):
-        xs = rng.uniform(t.face_x - 3.0, t.face_x + t.top_length + 1.0, n)
-        ys = rng.uniform(-0.6 * t.width, 0.6 * t.width, n)
-        xs[: len(edges_x)] = edges_x
-        ys[len(edges_x) : len(edges_x) + len(edges_y)] = edges_y
-        if k % 2:
-            ys[:3] = 0.0
-        got = u._terrain_heights(xs, ys).copy()
-        np.testing.assert_array_equal(got, t.heights(xs, ys))
-
-
 def test_crossing_starts_when_a_wheel_reaches_the_step_face(env: gym.Env) -> None:
     """On the step terrain the crossing (first contact) starts when a wheel's leading
     edge reaches the face, lifted clear or not: exactly when some wheel centre is within
     the touch reach (radius + 10 mm) of the face, whatever the wheel heights."""
     u = env.unwrapped
-    t, r = u._terrain, ASSUMPTIONS.wheel_radius
+    t, r = u.terrain, ASSUMPTIONS.wheel_radius
     rng = np.random.default_rng(1)
     seen = set()
     with _wheel_sites(u) as (start, place):
@@ -142,7 +122,7 @@ def test_crossing_starts_when_a_wheel_reaches_the_step_face(env: gym.Env) -> Non
             w[:, 2] = rng.uniform(0.0, t.obstacle_height + r + 0.02, 6)
             place(w)
             want = bool(w[:, 0].max() + r + 0.01 >= t.face_x - 1e-9)
-            assert u._touching_obstacle() == want
+            assert u.task.touching_obstacle() == want
             seen.add(want)
     assert seen == {True, False}  # both branches exercised
 
@@ -159,29 +139,28 @@ def test_crossing_starts_when_a_wheel_reaches_the_step_face(env: gym.Env) -> Non
         np.arange(6),
     ],
 )
-def test_validate_fast_path_equals_checked_path(env: gym.Env, action) -> None:  # noqa: ANN001
-    """Same array (a new float64 one) and clip count as the fully checked validation."""
-    u = env.unwrapped
-    got, n_got = u._validate_action(action)
-    want, n_want = u._validate_action_checked(action)
+def test_check_action_clips_and_counts(action) -> None:  # noqa: ANN001
+    """A new float64 array clipped to [−1, 1], and the number of entries clipped."""
+    got, n_got = check_action(action, (6,))
+    raw = np.asarray(action, dtype=np.float64)
     assert got.dtype == np.float64 and got is not action
-    np.testing.assert_array_equal(got, want)
-    assert n_got == n_want
+    np.testing.assert_array_equal(got, np.clip(raw, -1.0, 1.0))
+    assert n_got == int(np.count_nonzero(np.abs(raw) > 1.0))
 
 
 @pytest.mark.parametrize("pos", range(6))
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
-def test_validate_fast_path_rejects_non_finite_anywhere(env: gym.Env, pos: int, bad) -> None:  # noqa: ANN001
+def test_check_action_rejects_non_finite_anywhere(pos: int, bad) -> None:  # noqa: ANN001
     """NaN hides from min/max; the fast path must still hand it to the checked path."""
     a = np.array([0.5, 0.1, 0.2, -0.3, 0.4, 0.0])
     a[pos] = bad
     with pytest.raises(ValueError, match="finite"):
-        env.unwrapped._validate_action(a)
+        check_action(a, (6,))
 
 
 @pytest.mark.parametrize("compiled", [False, True], ids=["python", "numba"])
 def test_stroke_action_equals_array_expressions(env: gym.Env, compiled: bool, monkeypatch) -> None:  # noqa: ANN001
-    """_apply_action (the float loop, or its compiled twin in swcf_env.fast_step) gives
+    """ActionMap.apply (the float loop, or its compiled form in swcf_env.fast_step) gives
     the targets and servo commands of the numpy expressions it replaces: the Python loop
     bit for bit; the compiled one to 1e-15 rad in the angle (libm's acos against numpy's
     arccos differ in the last bit), and its command bit for bit from its own angle."""
@@ -191,14 +170,14 @@ def test_stroke_action_equals_array_expressions(env: gym.Env, compiled: bool, mo
         monkeypatch.setattr(fast_step, "_KERNELS", False)
     u = env.unwrapped
     u.reset(seed=2)
-    assert (u._fk_stroke is not None) == compiled
     p = u.physics
+    amap = ActionMap(p, "stroke", drive=False)
     rng = np.random.default_rng(2)
-    lo, hi, mid = p.stroke_min, p.stroke_max, u._reset_lengths
+    lo, hi, mid = p.stroke_min, p.stroke_max, amap.reset_lengths
     for _ in range(100):
         a = rng.uniform(-1.0, 1.0, 6)
         a[rng.integers(0, 6)] = rng.choice([-1.0, 0.0, -0.0, 1.0])
-        u._apply_action(a)
+        cmd = amap.apply(a)
         target = np.where(a >= 0, mid + a * (hi - mid), mid + a * (mid - lo))
         want_angle = p.lengths_to_angles(target)
         if compiled:
@@ -206,11 +185,9 @@ def test_stroke_action_equals_array_expressions(env: gym.Env, compiled: bool, mo
         else:
             np.testing.assert_array_equal(p.target_angle, want_angle)
         err = (p.target_angle - p.leg_angles()) * p.ke * p.direction
-        np.testing.assert_array_equal(
-            np.array(u._last_command), np.clip(err / p.voltage_limit, -1.0, 1.0)
-        )
+        np.testing.assert_array_equal(np.array(cmd), np.clip(err / p.voltage_limit, -1.0, 1.0))
         p.advance(5, "stroke")
-    u.reset(seed=2)  # leave the shared env bound to the default path
+    u.reset(seed=2)
 
 
 def test_effort_term_equals_numpy_mean_of_squares() -> None:
@@ -222,7 +199,7 @@ def test_effort_term_equals_numpy_mean_of_squares() -> None:
         for _ in range(2000 if n == 6 else 100):
             c = rng.uniform(-1, 1, n) * rng.uniform(0, 1, n) ** 3
             terms = reward_terms(
-                w, forward_velocity=0.0, com_vertical_velocity=0.0, roll=0.0, pitch=0.0,
+                w, x_velocity=0.0, com_vertical_velocity=0.0, roll=0.0, pitch=0.0,
                 valve_command=c.tolist(), end_stops=0, newly_successful=False, tipped=False,
             )  # fmt: skip
             assert terms["reward_effort"] == -w.effort_cost_weight * float(np.mean(np.square(c)))
@@ -239,9 +216,9 @@ def test_end_stops_count_equals_array_expression(env: gym.Env) -> None:
         for _ in range(50):
             x = rng.uniform(p.stroke_min - 0.002, p.stroke_max + 0.002)
             x[rng.integers(0, 6)] = (p.stroke_min + 1e-3)[0]
-            d.ten_length[p._ten] = x
+            d.ten_length[np.asarray(p.handles.cyl_tendon_ids)] = x
             want = int(np.count_nonzero((x < p.stroke_min + 1e-3) | (x > p.stroke_max - 1e-3)))
-            assert u._end_stops() == want
+            assert u.task.end_stops() == want
     finally:
         d.ten_length[:] = saved
 
@@ -260,11 +237,11 @@ def test_action_box_samples_what_box_samples() -> None:
 
 
 def test_success_check_equals_all_on_top(env: gym.Env) -> None:
-    """StepTerrain.all_on_top (plain floats) and so _is_success say what the numpy rule
-    of Terrain.all_on_top says, on wheel positions around the goal, the step's far end,
-    its lateral edges and the height bound."""
+    """The task's success says what Terrain.all_on_top's rule says (every centre past
+    the goal and within radius + 5 cm of StepTerrain.heights there), on wheel positions
+    around the goal, the step's far end, its lateral edges and the height bound."""
     u = env.unwrapped
-    t, r = u._terrain, ASSUMPTIONS.wheel_radius
+    t, r = u.terrain, ASSUMPTIONS.wheel_radius
     rng = np.random.default_rng(7)
     seen = set()
     with _wheel_sites(u) as (start, place):
@@ -278,8 +255,10 @@ def test_success_check_equals_all_on_top(env: gym.Env) -> None:
                 w[:, 1] = rng.uniform(-0.45, 0.45, 6) * t.width
                 w[:, 2] = t.obstacle_height + r + 0.05 * rng.choice([0.0, 1.0, 1.0 + 1e-12], 6)
             place(w)
-            want = Terrain.all_on_top(t, w, r)  # the base class's numpy rule
-            assert t.all_on_top(w, r) == want
-            assert u._is_success((0.0, 0.0, 0.0)) == want
+            want = bool(
+                np.all(w[:, 0] >= t.goal_x)
+                and np.all(w[:, 2] - t.heights(w[:, 0], w[:, 1]) <= r + 0.05)
+            )
+            assert u.task.is_success((0.0, 0.0, 0.0)) == want
             seen.add(want)
     assert seen == {True, False}  # both outcomes exercised

@@ -22,7 +22,7 @@ SWCF-v0:
   env_kwargs:
     obstacle_height: 0.30
 
-SWCF-Forest-v0:
+SWCF-Forest-v1:
   n_timesteps: !!float 5e6
   policy: MlpPolicy
   n_envs: 8

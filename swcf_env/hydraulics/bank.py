@@ -48,6 +48,7 @@ from scipy.linalg import expm
 from swcf_env.hydraulics.transfer import omega_m
 from swcf_env.params import (
     ASSUMPTIONS,
+    CYLINDER_MECHANISMS,
     GEOMETRY,
     HYDRAULICS,
     Assumptions,
@@ -64,8 +65,8 @@ __all__ = [
     "hydraulic_substep",
 ]
 
-MECHANISM_ORDER: tuple[str, ...] = ("AC", "AC", "DF", "DF", "KL", "KL")
-"""Fixed cylinder order of the bank: (left, right) of AC, DF, KL."""
+MECHANISM_ORDER: tuple[str, ...] = CYLINDER_MECHANISMS
+"""Fixed cylinder order of the bank (:data:`swcf_env.params.CYLINDER_MECHANISMS`)."""
 
 SUBCYCLE_OMEGA_H = 0.1
 """Largest ω·h of the oil column per sub-cycle (rad); the leapfrog's frequency error is

@@ -1,0 +1,175 @@
+"""The observation: its layout (:class:`ObservationLayout`) and how it is read
+(:class:`Observer`) from the physics' public read API and the terrain's heights.
+
+The table of entries is in :mod:`swcf_env.env`'s docstring. Terrain heights come from
+:meth:`swcf_env.terrain.Terrain.heights` only. With numba the per-entry copying runs as
+one compiled call (:func:`swcf_env.fast_step.fill_observation`), behind
+:meth:`Observer.observe`; without numba the same operations run in numpy. SI units.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from swcf_env import fast_step
+from swcf_env.physics import ChassisPhysics
+from swcf_env.terrain import Terrain
+
+CONTACT_THRESHOLD_N = 1.0
+"""A wheel counts as touching (observation flag) when its normal force exceeds this, N."""
+
+
+@dataclass(frozen=True)
+class ObservationLayout:
+    """Where each quantity sits in the observation vector (see :mod:`swcf_env.env`).
+
+    Public so that policies can read observations by name without touching the
+    simulator: ``obs[layout.leg_angles]`` etc.  ``profile_x`` are the offsets (m) of the
+    terrain-profile points along the heading from the base origin.
+    """
+
+    cylinder_lengths: slice
+    cylinder_velocities: slice
+    leg_angles: slice
+    roll_pitch: slice
+    roll_pitch_rates: slice
+    base_height: int
+    heading_velocity: int
+    contact_flags: slice
+    wheel_forces: slice
+    profile: slice
+    profile_x: tuple[float, ...]
+    valve_states: slice | None
+    pressures: slice | None
+    size: int
+
+    @classmethod
+    def build(
+        cls,
+        profile_points: int,
+        profile_start: float,
+        profile_spacing: float,
+        valve: bool,
+        privileged: bool,
+    ) -> ObservationLayout:
+        """The layout for the given profile (m) and mode options."""
+        n = 36 + profile_points
+        valve_sl = slice(n, n + 12) if valve else None
+        n += 12 if valve else 0
+        press_sl = slice(n, n + 6) if privileged else None
+        n += 6 if privileged else 0
+        xs = tuple(profile_start + k * profile_spacing for k in range(profile_points))
+        return cls(slice(0, 6), slice(6, 12), slice(12, 18), slice(18, 20), slice(20, 22), 22,
+                   23, slice(24, 30), slice(30, 36), slice(36, 36 + profile_points), xs,
+                   valve_sl, press_sl, n)  # fmt: skip
+
+
+def heading_velocity(base_velocity: np.ndarray, yaw: float) -> float:
+    """Velocity of the base origin along the heading, m/s, from its world
+    ``[angular, linear]`` velocity (6,) and the frame's yaw (rad)."""
+    return float(base_velocity[3] * math.cos(yaw) + base_velocity[4] * math.sin(yaw))
+
+
+class Observer:
+    """Reads the observation of one physics on one terrain (both fixed for its life)."""
+
+    def __init__(
+        self,
+        physics: ChassisPhysics,
+        terrain: Terrain,
+        layout: ObservationLayout,
+        profile_start: float,
+        profile_spacing: float,
+    ) -> None:
+        self.physics, self.terrain, self.layout = physics, terrain, layout
+        self.profile_start = float(profile_start)
+        n = layout.profile.stop - layout.profile.start
+        self._offs = np.arange(n, dtype=float) * float(profile_spacing)
+        self._xs, self._ys = np.empty(n + 1), np.empty(n + 1)
+        self._vel6 = np.zeros(6)
+        k = fast_step.kernels()
+        live = physics.live_arrays()
+        self._fill = None if k is None or live is None else k.fill_observation
+        self._live = live
+
+    def base_velocity(self) -> np.ndarray:
+        """The base origin's world ``[angular, linear]`` velocity of the last
+        :meth:`observe` (6,), rad/s and m/s (a buffer: copy to keep)."""
+        return self._vel6
+
+    def observe(self) -> tuple[np.ndarray, tuple[float, float, float]]:
+        """``(observation without noise or sensor faults, frame (roll, pitch, yaw), rad)``
+        of the current state."""
+        p = self.physics
+        rpy = p.frame_rpy_floats()
+        roll, pitch, yaw = rpy
+        base = p.base_position()
+        bx, by, bz = base.tolist()
+        c, sn = math.cos(yaw), math.sin(yaw)
+        # one terrain query: the profile points, then the point under the base origin
+        xs, ys, offs = self._xs, self._ys, self._offs
+        n = offs.shape[0]
+        np.multiply(offs, c, out=xs[:n])
+        xs[:n] += bx + self.profile_start * c
+        xs[n] = bx
+        np.multiply(offs, sn, out=ys[:n])
+        ys[:n] += by + self.profile_start * sn
+        ys[n] = by
+        hs = np.asarray(self.terrain.heights(xs, ys), dtype=float)
+        vel = p.base_velocity(self._vel6)
+        obs = np.zeros(self.layout.size)
+        if self._fill is not None:
+            lv = self._live
+            self._fill(
+                obs, hs, lv.cylinder_length, lv.cylinder_velocity, lv.qpos, lv.leg_qpos_adr,
+                lv.qvel, lv.roll_rate_dof, roll, pitch, c, sn, bz, vel,
+                lv.wheel_normal_force, CONTACT_THRESHOLD_N,
+            )  # fmt: skip
+        else:
+            self._numpy_fill(obs, hs, roll, pitch, yaw, c, sn, bz, vel)
+        lay = self.layout
+        if lay.valve_states is not None:
+            a, bank = p.assumptions, p.bank
+            i0 = lay.valve_states.start
+            obs[i0 : i0 + 6] = bank.spool_m / a.spool_limit
+            obs[i0 + 6 : i0 + 12] = bank.current_a / a.current_limit
+        if lay.pressures is not None:
+            obs[lay.pressures] = p.bank.pressure_pa
+        return obs, rpy
+
+    @staticmethod
+    def add_noise(obs: np.ndarray, scale: float, rng: np.random.Generator) -> np.ndarray:
+        """``obs`` plus Gaussian noise of ``scale`` × |entry| (at least 1e-3) per entry
+        (a new array)."""
+        return obs + scale * np.abs(obs).clip(1e-3) * rng.standard_normal(obs.shape)
+
+    def _numpy_fill(
+        self,
+        obs: np.ndarray,
+        hs: np.ndarray,
+        roll: float,
+        pitch: float,
+        yaw: float,
+        c: float,
+        sn: float,
+        bz: float,
+        vel: np.ndarray,
+    ) -> None:
+        """The numpy form of :func:`swcf_env.fast_step.fill_observation`."""
+        p = self.physics
+        ground = float(hs[-1])
+        forces = p.wheel_normal_forces()
+        obs[0:6] = p.cylinder_lengths()
+        obs[6:12] = p.cylinder_velocities()
+        obs[12:18] = p.leg_angles()
+        obs[18] = roll
+        obs[19] = pitch
+        obs[20:22] = p.roll_pitch_rates()
+        obs[22] = bz - ground
+        obs[23] = heading_velocity(vel, yaw)
+        np.greater(forces, CONTACT_THRESHOLD_N, out=obs[24:30])
+        obs[30:36] = forces
+        np.subtract(hs[:-1], ground, out=obs[self.layout.profile])
