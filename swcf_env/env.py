@@ -335,7 +335,7 @@ class SWCFEnv(gym.Env, EzPickle):
         end: bool = False,
     ) -> dict[str, Any]:
         p, task = self.physics, self._task
-        progress, passed = task.progress()
+        progress, passed = task.last_progress
         info: dict[str, Any] = {
             "cylinder_length_m": p.cylinder_lengths(),
             "joint_angle_rad": p.leg_angles(),

@@ -60,6 +60,30 @@ def stroke_command(
         command[k] = 1.0 if e > 1.0 else (-1.0 if e < -1.0 else e)
 
 
+def profile_points(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    offsets: np.ndarray,
+    bx: float,
+    by: float,
+    start: float,
+    cos_yaw: float,
+    sin_yaw: float,
+) -> None:
+    """World x, y (m) of the profile points (``offsets`` from the first, which lies
+    ``start`` m along the heading from the base origin ``(bx, by)``), then of the base
+    origin itself, into ``xs``/``ys`` (len(offsets) + 1): the numpy branch of
+    :meth:`swcf_env.observation.Observer.observe`, compiled."""
+    x0 = bx + start * cos_yaw
+    y0 = by + start * sin_yaw
+    n = offsets.shape[0]
+    for k in range(n):
+        xs[k] = offsets[k] * cos_yaw + x0
+        ys[k] = offsets[k] * sin_yaw + y0
+    xs[n] = bx
+    ys[n] = by
+
+
 def fill_observation(
     obs: np.ndarray,
     heights: np.ndarray,
@@ -106,6 +130,7 @@ class Kernels(NamedTuple):
     """The compiled helpers (numba dispatchers with this module's signatures)."""
 
     stroke_command: Any
+    profile_points: Any
     fill_observation: Any
 
 
@@ -113,11 +138,12 @@ _KERNELS: Kernels | None | bool = None
 
 
 def kernels() -> Kernels | None:
-    """The numba-compiled :func:`stroke_command` and :func:`fill_observation`, or
+    """The numba-compiled :func:`stroke_command`, :func:`profile_points` and
+    :func:`fill_observation`, or
     ``None`` without numba or with ``SWCF_NUMBA=0`` (compiled once per process, cached on
     disk by numba)."""
     global _KERNELS
     if _KERNELS is None:
-        compiled = jit_all(stroke_command, fill_observation)
+        compiled = jit_all(stroke_command, profile_points, fill_observation)
         _KERNELS = Kernels(*compiled) if compiled is not None else False
     return _KERNELS or None

@@ -71,7 +71,7 @@ def included_angle(
     return np.arccos(cos_angle)
 
 
-def _angle_offset(mechanism: str, geometry: Geometry) -> tuple[float, float]:
+def angle_offset(mechanism: str, geometry: Geometry) -> tuple[float, float]:
     """(sign, offset) with leg angle = sign * included_angle + offset (eqs. 25, 28)."""
     g = geometry
     if mechanism == "AC":  # θ1 = ∠ABC + 9.9° − 22.5°
@@ -113,7 +113,7 @@ def cylinder_to_angle(
         raise ValueError(
             f"length_m for cylinder {mechanism} must be in [{lo:.4f}, {hi:.4f}] m, got {length_m}"
         )
-    sign, offset = _angle_offset(mechanism, geometry)
+    sign, offset = angle_offset(mechanism, geometry)
     return sign * included_angle(mechanism, length, geometry) + offset
 
 
@@ -135,7 +135,7 @@ def angle_to_cylinder(
             f"angle_rad for mechanism {mechanism} must be in [{amin:.6f}, {amax:.6f}] rad "
             f"([{np.degrees(amin):.3f}, {np.degrees(amax):.3f}] deg), got {angle_rad}"
         )
-    sign, offset = _angle_offset(mechanism, geometry)
+    sign, offset = angle_offset(mechanism, geometry)
     inc = (angle - offset) / sign
     p, q = triangle_sides(mechanism, geometry)
     return np.sqrt(p * p + q * q - 2.0 * p * q * np.cos(inc))
@@ -151,7 +151,7 @@ def cylinder_lever_arm(
     p, q = triangle_sides(mechanism, geometry)
     length = np.asarray(length_m, dtype=float)
     inc = included_angle(mechanism, length, geometry)
-    sign, _ = _angle_offset(mechanism, geometry)
+    sign, _ = angle_offset(mechanism, geometry)
     # L² = p² + q² − 2pq cos(inc)  →  dL/dinc = pq sin(inc) / L
     return sign * length / (p * q * np.sin(inc))
 
@@ -534,7 +534,7 @@ class CylinderMap:
         geometry: Geometry = GEOMETRY,
     ) -> None:
         sides = np.array([triangle_sides(m, geometry) for m in mechanisms])
-        offs = np.array([_angle_offset(m, geometry) for m in mechanisms])
+        offs = np.array([angle_offset(m, geometry) for m in mechanisms])
         self._pq2 = sides[:, 0] ** 2 + sides[:, 1] ** 2
         self._2pq = 2.0 * sides[:, 0] * sides[:, 1]
         self._sign, self._offset = offs[:, 0], offs[:, 1]

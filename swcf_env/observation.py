@@ -93,6 +93,7 @@ class Observer:
         k = fast_step.kernels()
         live = physics.live_arrays()
         self._fill = None if k is None or live is None else k.fill_observation
+        self._points = None if self._fill is None else k.profile_points
         self._live = live
 
     def base_velocity(self) -> np.ndarray:
@@ -106,29 +107,31 @@ class Observer:
         p = self.physics
         rpy = p.frame_rpy_floats()
         roll, pitch, yaw = rpy
-        base = p.base_position()
-        bx, by, bz = base.tolist()
         c, sn = math.cos(yaw), math.sin(yaw)
-        # one terrain query: the profile points, then the point under the base origin
         xs, ys, offs = self._xs, self._ys, self._offs
-        n = offs.shape[0]
-        np.multiply(offs, c, out=xs[:n])
-        xs[:n] += bx + self.profile_start * c
-        xs[n] = bx
-        np.multiply(offs, sn, out=ys[:n])
-        ys[:n] += by + self.profile_start * sn
-        ys[n] = by
-        hs = np.asarray(self.terrain.heights(xs, ys), dtype=float)
-        vel = p.base_velocity(self._vel6)
         obs = np.zeros(self.layout.size)
+        vel = p.base_velocity(self._vel6)
+        lv = self._live
         if self._fill is not None:
-            lv = self._live
+            bx, by, bz = lv.base_position.tolist()
+            self._points(xs, ys, offs, bx, by, self.profile_start, c, sn)
+            # one terrain query: the profile points, then the point under the base origin
+            hs = self.terrain.heights(xs, ys)
             self._fill(
                 obs, hs, lv.cylinder_length, lv.cylinder_velocity, lv.qpos, lv.leg_qpos_adr,
                 lv.qvel, lv.roll_rate_dof, roll, pitch, c, sn, bz, vel,
                 lv.wheel_normal_force, CONTACT_THRESHOLD_N,
             )  # fmt: skip
         else:
+            bx, by, bz = p.base_position().tolist()
+            n = offs.shape[0]
+            np.multiply(offs, c, out=xs[:n])
+            xs[:n] += bx + self.profile_start * c
+            xs[n] = bx
+            np.multiply(offs, sn, out=ys[:n])
+            ys[:n] += by + self.profile_start * sn
+            ys[n] = by
+            hs = np.asarray(self.terrain.heights(xs, ys), dtype=float)
             self._numpy_fill(obs, hs, roll, pitch, yaw, c, sn, bz, vel)
         lay = self.layout
         if lay.valve_states is not None:

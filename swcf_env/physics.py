@@ -52,6 +52,9 @@ MIN_TIMESTEP = 1.0e-4
 """Smallest physics timestep offered, s."""
 
 
+_SITE = int(mujoco.mjtObj.mjOBJ_SITE)
+
+
 class LiveArrays(NamedTuple):
     """Views of the state that :meth:`ChassisPhysics.advance` updates in place (read them,
     never write): for compiled readers that take arrays once per episode."""
@@ -148,6 +151,7 @@ class ChassisPhysics:
         self._v_base = d.site_xpos[h.base_site_id]
         self._v_ten_len = d.ten_length[self._ten_sl] if self._ten_sl is not None else None
         self._wheel_sites = np.asarray(h.wheel_site_ids)
+        self._base_site = int(h.base_site_id)
         m = self.model
         self._nominal = {
             "friction": m.geom_friction.copy(),
@@ -324,9 +328,7 @@ class ChassisPhysics:
         """World ``[angular (rad/s), linear (m/s)]`` velocity of the base origin (6,),
         written into ``out`` when given."""
         out = np.zeros(6) if out is None else out
-        mujoco.mj_objectVelocity(
-            self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self.handles.base_site_id, out, 0
-        )
+        mujoco.mj_objectVelocity(self.model, self.data, _SITE, self._base_site, out, 0)
         return out
 
     def wheel_positions(self) -> np.ndarray:

@@ -301,11 +301,14 @@ class CrossingTask:
         self._ends = np.sort(ends()) if callable(ends) else np.zeros(0)
         self.recorder: EpisodeRecorder | None = None
         self.success = False
+        self.last_progress: tuple[float, int] = (0.0, 0)
 
     def reset(self, dt: float, rise_m: float) -> None:
         """Start an episode of control period ``dt`` (s) on a step of ``rise_m`` (m)."""
         self.recorder = EpisodeRecorder(dt=dt, rise_m=rise_m)
         self.success = False
+        self.last_progress = self.progress()
+        """``progress()`` after the last :meth:`step` (or the reset)."""
 
     def failure(self, rpy: tuple[float, float, float]) -> str | None:
         """``"tip_over"``, ``"frame_contact"`` or ``None`` for the frame's (roll, pitch,
@@ -316,22 +319,25 @@ class CrossingTask:
             return "frame_contact"
         return None
 
-    def is_success(self, rpy: tuple[float, float, float]) -> bool:
-        """All wheels past the goal line and on the terrain there, the frame upright."""
+    def is_success(self, rpy: tuple[float, float, float], wheels: np.ndarray | None = None) -> bool:
+        """All wheels past the goal line and on the terrain there, the frame upright
+        (``wheels``: the wheel centres (6, 3), m, if already read)."""
         if not (abs(rpy[0]) < UPRIGHT_ANGLE and abs(rpy[1]) < UPRIGHT_ANGLE):
             return False
-        return self.terrain.all_on_top(self.physics.wheel_positions(), self.radius)
+        w = self.physics.wheel_positions() if wheels is None else wheels
+        return self.terrain.all_on_top(w, self.radius)
 
-    def touching_obstacle(self) -> bool:
+    def touching_obstacle(self, wheels: np.ndarray | None = None) -> bool:
         """True once a wheel reaches an obstacle (on a step: its face)."""
-        w = self.physics.wheel_positions()
+        w = self.physics.wheel_positions() if wheels is None else wheels
         if self._face is not None:
-            return float(w[:, 0].max()) + self._reach >= self._face
+            return max(w[:, 0].tolist()) + self._reach >= self._face
         return bool(self.terrain.any_touching(w, self.radius, TOUCH_TOL))
 
-    def pairs_past(self) -> int:
+    def pairs_past(self, wheels: np.ndarray | None = None) -> int:
         """Wheel pairs (from the front) with both centres past the goal line."""
-        x = self.physics.wheel_positions()[:, 0]
+        w = self.physics.wheel_positions() if wheels is None else wheels
+        x = w[:, 0].tolist()
         goal = self.terrain.goal_x
         n = 0
         while n < 3 and x[2 * n] >= goal and x[2 * n + 1] >= goal:
@@ -348,11 +354,13 @@ class CrossingTask:
                 n += 1
         return n
 
-    def progress(self) -> tuple[float, int]:
+    def progress(self, wheels: np.ndarray | None = None) -> tuple[float, int]:
         """``(distance of the rearmost wheel centre past the course start, m (≥ 0),
         course elements whose far end it has passed)``."""
-        x = float(self.physics.wheel_positions()[:, 0].min())
-        return max(0.0, x - self.course_start), int(np.searchsorted(self._ends, x))
+        w = self.physics.wheel_positions() if wheels is None else wheels
+        x = min(w[:, 0].tolist())
+        passed = int(np.searchsorted(self._ends, x)) if self._ends.size else 0
+        return max(0.0, x - self.course_start), passed
 
     def step(
         self,
@@ -370,7 +378,8 @@ class CrossingTask:
         divergence."""
         p = self.physics
         com_z = p.com_height()
-        success = failure is None and self.is_success(rpy)
+        w = p.wheel_positions()
+        success = failure is None and self.is_success(rpy, w)
         newly = success and not self.success
         self.success = self.success or success
         terms = reward_terms(
@@ -386,7 +395,8 @@ class CrossingTask:
         )
         rec = self.recorder
         # the recorder only reads the contact flag until the first contact
-        touching = rec.first_contact_time is None and self.touching_obstacle()
+        touching = rec.first_contact_time is None and self.touching_obstacle(w)
         rec.record(t, com_z, rpy[0], rpy[1], p.wheel_normal_forces(), touching, self.success,
-                   self.pairs_past())  # fmt: skip
+                   self.pairs_past(w))  # fmt: skip
+        self.last_progress = self.progress(w)
         return terms

@@ -60,6 +60,14 @@ _SLOPE_RGBA = (0.38, 0.45, 0.28, 1.0)
 
 
 def _as_points(x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    if (
+        type(x) is np.ndarray
+        and type(y) is np.ndarray
+        and x.dtype == np.float64
+        and y.dtype == np.float64
+        and x.shape == y.shape
+    ):
+        return x, y  # nothing to convert or broadcast (the per-step observation's case)
     xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
     return xa, ya
 
@@ -139,9 +147,13 @@ class Terrain(ABC):
     def all_on_top(self, wheel_positions: ArrayLike, radius: float, tol: float = 0.05) -> bool:
         """True if every wheel centre is past :attr:`goal_x` and rests on the
         terrain there (centre at most ``radius + tol`` m above the surface)."""
-        w = np.atleast_2d(np.asarray(wheel_positions, dtype=float))
-        if not np.all(w[:, 0] >= self.goal_x):
-            return False
+        w = wheel_positions
+        if not (type(w) is np.ndarray and w.ndim == 2 and w.dtype == np.float64):
+            w = np.atleast_2d(np.asarray(wheel_positions, dtype=float))
+        goal = self.goal_x
+        for x in w[:, 0].tolist():  # plain floats: most calls stop here, short of the goal
+            if not x >= goal:
+                return False
         h = self.heights(w[:, 0], w[:, 1])
         return bool(np.all(w[:, 2] - h <= radius + tol))
 
@@ -270,8 +282,17 @@ class StepTerrain(Terrain):
         _step_material(g)
 
     def heights(self, x: ArrayLike, y: ArrayLike) -> FloatArray:
-        """``obstacle_height`` on the step top, 0 elsewhere (m)."""
+        """``obstacle_height`` on the step top, 0 elsewhere (m): on the top means
+        ``face_x ≤ x ≤ face_x + top_length`` and ``|y| ≤ width / 2`` (compiled for 1-D
+        points with numba, the same comparisons)."""
         xa, ya = _as_points(x, y)
+        k = _step_kernel() if xa.ndim == 1 else None
+        if k is not None:
+            out = np.empty(xa.shape[0])
+            lo = self.face_x
+            k(np.ascontiguousarray(xa), np.ascontiguousarray(ya), lo, lo + self.top_length,
+              0.5 * self.width, self.obstacle_height, out)  # fmt: skip
+            return out
         on = (
             (xa >= self.face_x)
             & (xa <= self.face_x + self.top_length)
@@ -734,3 +755,24 @@ def _forest_kernel() -> object:
         compiled = jit_all(_forest_heights)
         _FOREST_KERNEL = compiled[0] if compiled is not None else False
     return _FOREST_KERNEL or None
+
+
+def _step_heights(
+    x: FloatArray, y: FloatArray, lo: float, hi: float, half: float, h: float, out: FloatArray
+) -> None:
+    """:meth:`StepTerrain.heights` per point: ``h`` where ``lo ≤ x ≤ hi`` and ``|y| ≤ half``,
+    else 0 (m), into ``out``."""
+    for k in range(x.shape[0]):
+        out[k] = h if (x[k] >= lo and x[k] <= hi and abs(y[k]) <= half) else 0.0
+
+
+_STEP_KERNEL: object = None
+
+
+def _step_kernel() -> object:
+    """The compiled :func:`_step_heights`, or ``None`` (no numba, ``SWCF_NUMBA=0``)."""
+    global _STEP_KERNEL
+    if _STEP_KERNEL is None:
+        compiled = jit_all(_step_heights)
+        _STEP_KERNEL = compiled[0] if compiled is not None else False
+    return _STEP_KERNEL or None

@@ -18,7 +18,7 @@ Cylinders are spatial tendons between two sites on the two bodies a hinge
 joins, in the plane perpendicular to the hinge axis, at the triangle sides of
 :func:`swcf_env.kinematics.triangle_sides` from the axis; their body-fixed
 directions are chosen so that the included angle at the hinge equals
-``(paper angle - offset) / sign`` (:func:`swcf_env.kinematics._angle_offset`).
+``(paper angle - offset) / sign`` (:func:`swcf_env.kinematics.angle_offset`).
 The tendon length then *is* the cylinder length of the cosine law.
 """
 
@@ -177,7 +177,7 @@ def cylinder_directions(mechanism: str, geometry: Geometry = GEOMETRY) -> tuple[
     β_p - β_c - κ q; choosing β_c = β_p - κ·offset makes its magnitude
     (q - offset)/sign, the included angle of kinematics (eqs. 25, 28).
     """
-    sign, offset = kin._angle_offset(mechanism, geometry)
+    sign, offset = kin.angle_offset(mechanism, geometry)
     del sign  # the cosine law is even in the angle: only the offset matters
     bp = _parent_direction(mechanism, geometry)
     return bp, bp - _KAPPA[mechanism] * offset
