@@ -230,8 +230,9 @@ class SWCFEnv(gym.Env, EzPickle):
 
         ``options``: ``{"faults": SPEC}`` (see :mod:`swcf_env.faults`) replaces the
         constructor's faults for this episode (``None`` or ``{}``: none); any other key
-        raises ``ValueError``.  Everything is checked before anything changes: a failed
-        reset leaves the env as it was.
+        raises ``ValueError``.  The input is checked before anything changes: a reset
+        with a bad seed or option leaves the env as it was; a failure after the checks
+        leaves it needing a reset.
         """
         faults = self._default_faults
         if options is not None:
@@ -247,6 +248,7 @@ class SWCFEnv(gym.Env, EzPickle):
         schedule = flt.FaultSchedule(faults, self.observation_layout)
         if seed is not None:
             seeding.np_random(seed)  # raises for a bad seed before anything changes
+        self._ep = None  # from here on a failure (not of the input) leaves "reset needed"
         super().reset(seed=seed)
         if self.config.terrain == "forest":
             self._terrain = self._make_terrain(self.np_random)

@@ -81,6 +81,27 @@ def test_a_failed_first_reset_leaves_the_env_usable(reset_kw: dict) -> None:
     e.close()
 
 
+def test_a_reset_that_fails_inside_asks_for_a_reset(monkeypatch) -> None:  # noqa: ANN001
+    """Past the input checks, a failure (here the physics' reset) leaves no half-reset
+    episode behind: the next step raises ResetNeeded, and a later reset works."""
+    u = SWCFEnv()
+    u.reset(seed=0)
+    u.step(ZERO)
+
+    def broken(*args: object, **kwargs: object) -> None:
+        raise RuntimeError("settling failed")
+
+    monkeypatch.setattr(u.physics, "reset", broken)
+    with pytest.raises(RuntimeError, match="settling"):
+        u.reset(seed=1)
+    with pytest.raises(ResetNeeded):
+        u.step(ZERO)
+    monkeypatch.undo()
+    a, _ = u.reset(seed=1)
+    b, _ = SWCFEnv().reset(seed=1)
+    np.testing.assert_array_equal(a, b)
+
+
 def _run(env: gym.Env, n: int) -> np.ndarray:
     env.action_space.seed(7)
     return np.array([env.step(env.action_space.sample())[0] for _ in range(n)])
