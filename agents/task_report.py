@@ -22,9 +22,10 @@ NOTE_SWING = (
     "with the paper's leg geometry the frame must pitch nose-up to lift the middle wheels "
     "onto the step (least pitch: rows least_pitch_*); the controller cannot remove it"
 )
-PAPER_TIMELINE_DISTANCE_M = 2.3
+PAPER_TIMELINE_DISTANCE_M = 2.25
 """``obstacle_distance`` of the paper-timeline scenario, m: at the default 0.5 m/s the
-front stage then starts near the paper's 2.5 s (default distance 1.4 m: ≈ 0.7 s)."""
+front stage then starts near the paper's 2.5 s and the crossing ends by its 10 s (2.3 m
+ended it at 10.01 s; default distance 1.4 m: front stage at ≈ 0.7 s)."""
 STATIC_WHEEL_LOAD_N = chassis_mass() * 9.81 / 6.0
 """The chassis weight shared by six wheels, N."""
 

@@ -303,7 +303,7 @@ class Assumptions:
     obstacle_distance: float = 1.4
     """Distance from the front wheel's contact point to the step face at reset, m: the
     front stage starts after ≈ 0.7 s of approach at 0.5 m/s (the paper-pace scenario,
-    2.3 m, starts it at the paper's 2.5 s)."""
+    2.25 m, starts it near the paper's 2.5 s and ends the crossing by its 10 s)."""
     pid_derivative_filter_n: float = 10.0
     """Derivative-filter ratio N of the PID, 1: D term Kd*s/(Tf*s+1), Tf = Kd/(Kp*N).
     N = 10 is the textbook choice; Table 3's Kd/Kp (< 0.5 ms) makes the filter, and the
