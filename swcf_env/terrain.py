@@ -745,16 +745,21 @@ def _forest_heights(
         h[i] = top
 
 
-_FOREST_KERNEL: object = None
+_KERNELS: dict[object, object] = {}
+
+
+def _compiled(fn: object) -> object:
+    """``fn`` compiled by ``swcf_env._numba`` (once per process), or ``None`` (no numba,
+    ``SWCF_NUMBA=0``): the plain function is then the path."""
+    if fn not in _KERNELS:
+        compiled = jit_all(fn)
+        _KERNELS[fn] = compiled[0] if compiled is not None else None
+    return _KERNELS[fn]
 
 
 def _forest_kernel() -> object:
-    """The compiled :func:`_forest_heights` (``swcf_env._numba``), or ``None``."""
-    global _FOREST_KERNEL
-    if _FOREST_KERNEL is None:
-        compiled = jit_all(_forest_heights)
-        _FOREST_KERNEL = compiled[0] if compiled is not None else False
-    return _FOREST_KERNEL or None
+    """The compiled :func:`_forest_heights`, or ``None``."""
+    return _compiled(_forest_heights)
 
 
 def _step_heights(
@@ -766,13 +771,6 @@ def _step_heights(
         out[k] = h if (x[k] >= lo and x[k] <= hi and abs(y[k]) <= half) else 0.0
 
 
-_STEP_KERNEL: object = None
-
-
 def _step_kernel() -> object:
-    """The compiled :func:`_step_heights`, or ``None`` (no numba, ``SWCF_NUMBA=0``)."""
-    global _STEP_KERNEL
-    if _STEP_KERNEL is None:
-        compiled = jit_all(_step_heights)
-        _STEP_KERNEL = compiled[0] if compiled is not None else False
-    return _STEP_KERNEL or None
+    """The compiled :func:`_step_heights`, or ``None``."""
+    return _compiled(_step_heights)
