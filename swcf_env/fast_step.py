@@ -10,8 +10,8 @@ floating-point operations in the same order as the plain-Python/numpy code they 
 1e-15 rad (libm's ``acos`` and numpy's ``arccos`` can differ in the last bit) —
 tests/test_env_fast_step.py compares both with the plain expressions on random episodes.
 
-Without numba (or with ``SWCF_NUMBA=0``) :func:`kernels` returns ``None`` and the env keeps
-its Python path. Units: SI (m, rad, s, N).
+Without numba (or with ``SWCF_NUMBA=0``) :func:`kernels` returns ``None`` and the same
+functions run as Python. Units: SI (m, rad, s, N).
 """
 
 from __future__ import annotations
@@ -72,8 +72,8 @@ def profile_points(
 ) -> None:
     """World x, y (m) of the profile points (``offsets`` from the first, which lies
     ``start`` m along the heading from the base origin ``(bx, by)``), then of the base
-    origin itself, into ``xs``/``ys`` (len(offsets) + 1): the numpy branch of
-    :meth:`swcf_env.observation.Observer.observe`, compiled."""
+    origin itself, into ``xs``/``ys`` (len(offsets) + 1), for
+    :meth:`swcf_env.observation.Observer.observe`."""
     x0 = bx + start * cos_yaw
     y0 = by + start * sin_yaw
     n = offsets.shape[0]
@@ -102,8 +102,9 @@ def fill_observation(
     forces: np.ndarray,
     threshold: float,
 ) -> None:
-    """Write observation entries 0 … 36 + len(heights) − 2 (the numpy branch of
-    :meth:`swcf_env.observation.Observer.observe`, compiled).
+    """Write observation entries 0 … 36 + len(heights) − 2 for
+    :meth:`swcf_env.observation.Observer.observe` (entry 23: the base origin's velocity
+    along the heading, the one definition of it).
 
     ``heights``: terrain heights (m) at the profile points, then under the base origin
     (from :meth:`swcf_env.terrain.Terrain.heights`); ``vel6``: the base origin's world

@@ -2,9 +2,10 @@
 (:class:`Observer`) from the physics' public read API and the terrain's heights.
 
 The table of entries is in :mod:`swcf_env.env`'s docstring. Terrain heights come from
-:meth:`swcf_env.terrain.Terrain.heights` only. With numba the per-entry copying runs as
-one compiled call (:func:`swcf_env.fast_step.fill_observation`), behind
-:meth:`Observer.observe`; without numba the same operations run in numpy. SI units.
+:meth:`swcf_env.terrain.Terrain.heights` only. The entries are written by one function,
+:func:`swcf_env.fast_step.fill_observation` (with the profile points of
+:func:`swcf_env.fast_step.profile_points`), behind :meth:`Observer.observe`: compiled with
+numba, the same function as Python without it. SI units.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from swcf_env.terrain import Terrain
 
 CONTACT_THRESHOLD_N = 1.0
 """A wheel counts as touching (observation flag) when its normal force exceeds this, N."""
+_SIX = np.arange(6)
+"""Indices of the six leg angles in :meth:`~swcf_env.physics.ChassisPhysics.leg_angles`."""
 
 
 @dataclass(frozen=True)
@@ -67,12 +70,6 @@ class ObservationLayout:
                    valve_sl, press_sl, n)  # fmt: skip
 
 
-def heading_velocity(base_velocity: np.ndarray, yaw: float) -> float:
-    """Velocity of the base origin along the heading, m/s, from its world
-    ``[angular, linear]`` velocity (6,) and the frame's yaw (rad)."""
-    return float(base_velocity[3] * math.cos(yaw) + base_velocity[4] * math.sin(yaw))
-
-
 class Observer:
     """Reads the observation of one physics on one terrain (both fixed for its life)."""
 
@@ -91,10 +88,9 @@ class Observer:
         self._xs, self._ys = np.empty(n + 1), np.empty(n + 1)
         self._vel6 = np.zeros(6)
         k = fast_step.kernels()
-        live = physics.live_arrays()
-        self._fill = None if k is None or live is None else k.fill_observation
-        self._points = None if self._fill is None else k.profile_points
-        self._live = live
+        self._fill = fast_step.fill_observation if k is None else k.fill_observation
+        self._points = fast_step.profile_points if k is None else k.profile_points
+        self._live = physics.live_arrays()
 
     def base_velocity(self) -> np.ndarray:
         """The base origin's world ``[angular, linear]`` velocity of the last
@@ -112,27 +108,20 @@ class Observer:
         obs = np.zeros(self.layout.size)
         vel = p.base_velocity(self._vel6)
         lv = self._live
-        if self._fill is not None:
+        if lv is not None:
             bx, by, bz = lv.base_position.tolist()
-            self._points(xs, ys, offs, bx, by, self.profile_start, c, sn)
-            # one terrain query: the profile points, then the point under the base origin
-            hs = self.terrain.heights(xs, ys)
-            self._fill(
-                obs, hs, lv.cylinder_length, lv.cylinder_velocity, lv.qpos, lv.leg_qpos_adr,
-                lv.qvel, lv.roll_rate_dof, roll, pitch, c, sn, bz, vel,
-                lv.wheel_normal_force, CONTACT_THRESHOLD_N,
-            )  # fmt: skip
-        else:
+            state = (lv.cylinder_length, lv.cylinder_velocity, lv.qpos, lv.leg_qpos_adr,
+                     lv.qvel, lv.roll_rate_dof)  # fmt: skip
+            forces = lv.wheel_normal_force
+        else:  # the tendons are not one block: the same function on the copying readers
             bx, by, bz = p.base_position().tolist()
-            n = offs.shape[0]
-            np.multiply(offs, c, out=xs[:n])
-            xs[:n] += bx + self.profile_start * c
-            xs[n] = bx
-            np.multiply(offs, sn, out=ys[:n])
-            ys[:n] += by + self.profile_start * sn
-            ys[n] = by
-            hs = np.asarray(self.terrain.heights(xs, ys), dtype=float)
-            self._numpy_fill(obs, hs, roll, pitch, yaw, c, sn, bz, vel)
+            state = (p.cylinder_lengths(), p.cylinder_velocities(), p.leg_angles(), _SIX,
+                     p.roll_pitch_rates(), 0)  # fmt: skip
+            forces = p.wheel_normal_forces()
+        self._points(xs, ys, offs, bx, by, self.profile_start, c, sn)
+        # one terrain query: the profile points, then the point under the base origin
+        hs = np.asarray(self.terrain.heights(xs, ys), dtype=float)
+        self._fill(obs, hs, *state, roll, pitch, c, sn, bz, vel, forces, CONTACT_THRESHOLD_N)
         lay = self.layout
         if lay.valve_states is not None:
             a, bank = p.assumptions, p.bank
@@ -148,31 +137,3 @@ class Observer:
         """``obs`` plus Gaussian noise of ``scale`` × |entry| (at least 1e-3) per entry
         (a new array)."""
         return obs + scale * np.abs(obs).clip(1e-3) * rng.standard_normal(obs.shape)
-
-    def _numpy_fill(
-        self,
-        obs: np.ndarray,
-        hs: np.ndarray,
-        roll: float,
-        pitch: float,
-        yaw: float,
-        c: float,
-        sn: float,
-        bz: float,
-        vel: np.ndarray,
-    ) -> None:
-        """The numpy form of :func:`swcf_env.fast_step.fill_observation`."""
-        p = self.physics
-        ground = float(hs[-1])
-        forces = p.wheel_normal_forces()
-        obs[0:6] = p.cylinder_lengths()
-        obs[6:12] = p.cylinder_velocities()
-        obs[12:18] = p.leg_angles()
-        obs[18] = roll
-        obs[19] = pitch
-        obs[20:22] = p.roll_pitch_rates()
-        obs[22] = bz - ground
-        obs[23] = heading_velocity(vel, yaw)
-        np.greater(forces, CONTACT_THRESHOLD_N, out=obs[24:30])
-        obs[30:36] = forces
-        np.subtract(hs[:-1], ground, out=obs[self.layout.profile])
