@@ -896,12 +896,28 @@ def train(
         if eval_env is not None:
             eval_env.close()
     save_run(model, out, replay_buffer=save_replay_buffer)
-    env.close()
+    close_vec_env(env)
     log(
         f"saved {out / MODEL_FILE} ({model.num_timesteps} steps, "
         f"{model.num_timesteps - steps_before} this run)"
     )
     return TrainResult(model, out, model.num_timesteps, interrupted, tb, non_finite)
+
+
+def close_vec_env(env: VecEnv, poll_s: float = 2.0) -> None:
+    """Close ``env`` without hanging after a Ctrl-C.  A ``SubprocVecEnv`` interrupted in
+    ``step_wait`` may have read some workers' results and not others; its ``close`` would
+    then wait for replies that never come.  Here each pending reply is read only if it
+    arrives within ``poll_s`` s, then the workers are closed as usual."""
+    inner = env
+    while isinstance(getattr(inner, "venv", None), VecEnv):
+        inner = inner.venv
+    if isinstance(inner, SubprocVecEnv) and inner.waiting:
+        for remote in inner.remotes:
+            if remote.poll(poll_s):
+                remote.recv()
+        inner.waiting = False
+    env.close()
 
 
 def _is_non_finite_error(exc: ValueError) -> bool:

@@ -100,3 +100,30 @@ def test_ctrl_c_to_the_process_group_saves_and_exits_130(tmp_path: Path) -> None
     assert "interrupted at" in stdout
     assert list((out / "checkpoints").glob("rl_model_*_steps.zip"))
     assert (out / "model.zip").is_file() and (out / "vecnormalize.npz").is_file()
+
+
+def test_close_after_an_interrupted_step_wait_does_not_hang() -> None:
+    """Ctrl-C inside ``SubprocVecEnv.step_wait`` can leave one worker's reply read and the
+    other's not; SB3's ``close`` then waits for a reply that never comes.  ``close_vec_env``
+    reads only the replies that arrive and closes the workers (here within 30 s)."""
+    import threading
+
+    import numpy as np
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from agents.train import close_vec_env
+
+    env = make_vec_env("Pendulum-v1", n_envs=2, vec_env_cls=SubprocVecEnv)
+    env.reset()
+    env.step_async(np.zeros((2, 1), dtype=np.float32))
+    env.remotes[0].recv()  # the interrupt came after the first worker's reply
+    done = threading.Event()
+
+    def close() -> None:
+        close_vec_env(env)
+        done.set()
+
+    threading.Thread(target=close, daemon=True).start()
+    assert done.wait(30.0), "close_vec_env hung"
+    assert env.closed
