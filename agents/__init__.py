@@ -1,14 +1,15 @@
 """Reference policies (the paper's PID and conventional controllers) and the
 SB3 training, evaluation and benchmark tools built on :mod:`swcf_env`.
 
-``agents.PIDPolicy``, ``agents.OpenLoopPolicy`` and ``agents.ServoPolicy`` are imported on
-first use (so the ``swcf`` command line starts fast)."""
+``agents.PIDPolicy``, ``agents.CappedPIDPolicy``, ``agents.OpenLoopPolicy`` and
+``agents.ServoPolicy`` are imported on first use (so the ``swcf`` command line starts
+fast)."""
 
 from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["OpenLoopPolicy", "PIDPolicy", "ServoPolicy"]
+__all__ = ["CappedPIDPolicy", "OpenLoopPolicy", "PIDPolicy", "ServoPolicy"]
 
 
 def __getattr__(name: str) -> Any:

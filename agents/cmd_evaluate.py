@@ -10,7 +10,7 @@ from typing import Any
 
 from agents.cli_types import positive_int, seed_type
 
-REFERENCE_POLICY_NAMES = ("conventional", "pid", "servo")
+REFERENCE_POLICY_NAMES = ("conventional", "pid", "pid_capped", "servo")
 """Keys of :data:`agents.evaluate.REFERENCE_POLICIES` (no SB3 import for ``--help``)."""
 
 

@@ -17,13 +17,21 @@ import gymnasium as gym
 import numpy as np
 
 import swcf_env  # noqa: F401  (registers the envs)
-from agents.policies import STAGES, HoldPolicy, OpenLoopPolicy, PIDPolicy, ServoPolicy
+from agents.policies import (
+    STAGES,
+    CappedPIDPolicy,
+    HoldPolicy,
+    OpenLoopPolicy,
+    PIDPolicy,
+    ServoPolicy,
+)
 from swcf_env.params import PAPER_PRINTED
 
 MAX_FRAMES = 12
 """Frames kept for the image strip and GIF."""
 POLICIES: dict[str, type] = {
     "pid": PIDPolicy,
+    "pid_capped": CappedPIDPolicy,
     "conventional": OpenLoopPolicy,
     "servo": ServoPolicy,
     "hold": HoldPolicy,

@@ -17,10 +17,11 @@ seed ``seed + i``.
     {"episodes": [{"seed", "return", "length", "terminated", "truncated", "failure",
                    "success", "com_fluctuation_mm", "swing_x_deg", "swing_z_deg",
                    "response_time_s", "peak_wheel_force_n": {"front", "middle", "rear"},
-                   "crossing_time_s", "duration_s"}, ...],
+                   "crossing_time_s", "duration_s", "airborne_fraction"}, ...],
      "aggregate": {"n_episodes", "n_success", "n_with_metrics", "success_rate",
                    "com_fluctuation_mm", "swing_x_deg", "swing_z_deg", "response_time_s",
-                   "crossing_time_s", "duration_s", "peak_wheel_force_n": {...},
+                   "crossing_time_s", "duration_s", "airborne_fraction",
+                   "peak_wheel_force_n": {...},
                    "return_mean", "return_std", "length_mean"}}
 
 Metric units: mm, deg, s, N. Aggregates are nan-aware means over episodes
@@ -68,19 +69,22 @@ SCALAR_METRICS = (
     "response_time_s",
     "crossing_time_s",
     "duration_s",
+    "airborne_fraction",
 )
-"""Per-episode scalar metrics (mm, deg, deg, s, s, s) from ``info["episode_metrics"]``."""
+"""Per-episode scalar metrics (mm, deg, deg, s, s, s, 1) from ``info["episode_metrics"]``."""
 WHEEL_PAIRS = ("front", "middle", "rear")
 """Keys of ``peak_wheel_force_n`` (N)."""
 
 REFERENCE_POLICIES: dict[str, tuple[str, dict[str, Any]]] = {
     "pid": ("PIDPolicy", {"gains": "paper"}),
+    "pid_capped": ("CappedPIDPolicy", {}),
     "conventional": ("OpenLoopPolicy", {}),
     "servo": ("ServoPolicy", {}),
 }
 """``--policy`` name → (class in ``agents.policies``, constructor kwargs besides env)."""
 DEFAULT_REFERENCE_ENV_KWARGS: dict[str, dict[str, Any]] = {
     "pid": {"action_mode": "valve"},
+    "pid_capped": {"action_mode": "valve"},
     "conventional": {"action_mode": "valve"},
     "servo": {},
 }

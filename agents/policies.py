@@ -359,10 +359,13 @@ class OpenLoopPolicy(_ReferencePolicy):
 class PIDPolicy(_ReferencePolicy):
     """Table 3's PID on each leg angle, output through the valve (``action_mode="valve"``).
 
-    ``gains="paper"`` (default) uses Table 3; ``"retuned"`` the clearly named variant of
-    :func:`swcf_env.hydraulics.transfer.pid_gains`.  Run it at a control period of
-    10 ms or less (``frame_skip=10``): the paper's THRW&M gains are unstable when
-    sampled at the default 20 ms (see ``docs/hydraulics.md``).
+    ``gains="paper"`` (default) uses Table 3; ``"retuned"`` and ``"capped"`` are the
+    named variants of :func:`swcf_env.hydraulics.transfer.pid_gains`.  Run it at a control
+    period of 10 ms or less (``frame_skip=10``): the paper's THRW&M gains are unstable
+    when sampled at the default 20 ms (see ``docs/hydraulics.md``).  In the env, Table 3's
+    DF gain also sustains a ≈ 7 Hz bounce of the chassis on its tyres once a crossing
+    event has excited it; ``"capped"`` (DF's Kp at K_e) does not (docs/paper-reproduction.md,
+    ``task.pid_capped_*``).
     """
 
     env_kwargs: dict[str, Any] = {"action_mode": "valve", "frame_skip": 10}
@@ -393,6 +396,18 @@ class PIDPolicy(_ReferencePolicy):
             self.pid.reset(error)
             self._fresh = False
         return self.pid.step(error) / self.pid.vlim
+
+
+class CappedPIDPolicy(PIDPolicy):
+    """:class:`PIDPolicy` with ``gains="capped"``: Table 3, DF's Kp lowered to K_e."""
+
+    def __init__(
+        self,
+        env: Any,
+        obstacle_height: float | None = None,
+        config: SequenceConfig = SequenceConfig(),
+    ) -> None:
+        super().__init__(env, "capped", obstacle_height, config)
 
 
 class HoldPolicy:

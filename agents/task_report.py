@@ -63,6 +63,10 @@ def task_rows(seed: int = 0, limit: bool = True) -> list[Row]:
             "task"),
     ]  # fmt: skip
     rows += load_rows(pid)
+    rows += bounce_rows(
+        pid, conv, pid_411, run_episode("pid_capped", 0.300, seed),
+        run_episode("pid_capped", 0.4111, seed),
+    )  # fmt: skip
     rows += sensitivity_rows(pid)
     rows += timeline_rows(paced, "paper_pace", PAPER_TIMELINE_DISTANCE_M)
     rows += limit_window_rows(paced)
@@ -95,11 +99,52 @@ def load_rows(pid: EpisodeTrace) -> list[Row]:
     return rows
 
 
+def bounce_rows(
+    pid: EpisodeTrace,
+    conv: EpisodeTrace,
+    pid_411: EpisodeTrace,
+    capped: EpisodeTrace,
+    capped_411: EpisodeTrace,
+) -> list[Row]:
+    """How much of each episode the chassis spends in the air, and the PID with DF's Kp
+    capped at K_e (``gains="capped"``) beside Table 3's."""
+    sec = "task"
+    rows = [
+        Row(f"task.{tr.policy}_{tag}.airborne_fraction",
+            f"{tr.policy}: steps with no wheel in contact, {label}", None,
+            tr.metrics["airborne_fraction"], "1",
+            "every wheel ≤ 50 N: the chassis bouncing off its tyres", sec)
+        for tr, tag, label in ((pid, "300", "300 mm"), (conv, "300", "300 mm"),
+                               (pid_411, "411", "411.1 mm"), (capped, "300", "300 mm"))
+    ]  # fmt: skip
+    m, m4 = capped.metrics, capped_411.metrics
+    peak = max(m["peak_wheel_force_n"].values()) / STATIC_WHEEL_LOAD_N
+    note_411 = (
+        "" if m4["success"] else "the rear wheels stay at the face (411.1 mm, above the "
+        "0.4 m wheel radius) from the start of rear_climb to the 11 s horizon; Table 3's "
+        "PID gets them up while the chassis bounces (airborne steps above)"
+    )  # fmt: skip
+    rows += [
+        Row("task.pid_capped_300.success", "pid, DF Kp capped at K_e: success, 300 mm", None,
+            float(m["success"]), "1", "", sec),
+        Row("task.pid_capped_300.peak_force_ratio",
+            "pid, DF Kp capped: peak wheel force / static load, 300 mm", None, peak, "1",
+            "no DF bounce after the crossing; the face and landing peaks remain", sec),
+        Row("task.pid_capped_300.com_fluctuation_mm", "pid, DF Kp capped: CoM fluctuation",
+            None, m["com_fluctuation_mm"], "mm", "", sec),
+        Row("task.pid_capped_411.success", "pid, DF Kp capped at K_e: success, 411.1 mm", None,
+            float(m4["success"]), "1", note_411, sec),
+    ]  # fmt: skip
+    return rows
+
+
 STAGE_PEAK_NOTES = {
     "front_lift": "front wheels lifted: DF sags under the shifted load (Table 3's Ki ≈ 0.01 "
     "leaves the loop proportional), the middle wheels push down, the rear wheels lift and "
     "the chassis rocks on its middle wheels",
     "rear_climb": "rear wheels driven against the step face, climbing it on traction",
+    "rear_on": "Table 3's DF loop sustains a ≈ 7 Hz bounce of the chassis on its tyres "
+    "(steps with no wheel in contact; none with DF's Kp capped at K_e)",
 }
 """What the largest peaks of a stage are, as the traces show them (docs/paper-reproduction.md)."""
 

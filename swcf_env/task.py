@@ -23,6 +23,8 @@ The paper's metrics (§5, Figs. 13–15), as we compute them for one episode:
   and the fraction of control steps with the pair's wheels in contact (force > 50 N),
   the paper's adhesion claim.
 * ``peak_wheel_force_n`` — peak normal force per wheel pair (front, middle, rear), N.
+* ``airborne_fraction`` — fraction of the episode's control steps with no wheel in
+  contact (every normal force ≤ 50 N): the chassis bouncing off its tyres.
 * ``crossing_time_s`` — time from the first wheel reaching the obstacle (touching it, or
   on the step terrain its leading edge at the face) to success, s
   (``nan`` without success).
@@ -258,6 +260,7 @@ class EpisodeRecorder:
             "contact_fraction": dict(
                 zip(PAIRS, (float(v) for v in in_contact.mean(axis=0)), strict=True)
             ),
+            "airborne_fraction": float((forces <= CONTACT_FORCE_N).all(axis=1).mean()),
             "crossing_time_s": float(crossing),
             "duration_s": float(self.time[-1]),
         }

@@ -11,6 +11,7 @@ from scipy.optimize import brentq
 
 from swcf_env.hydraulics import transfer as T  # noqa: N812
 from swcf_env.hydraulics.report import PRINTED_MARGINS, PRINTED_OPEN_LOOP
+from swcf_env.params import HYDRAULICS
 
 # Table 2, typed from the paper (independent of swcf_env.params)
 M_ARM, KI, KY, KS, R, L, XI_M = 0.5, 192.5, 570.0, 1.0e4, 30.0, 6.6e-2, 0.69
@@ -183,6 +184,25 @@ def test_retuned_meets_eq46_paper_does_not_for_df() -> None:
     for m in MECHS:
         fig = T.closed_loop_figures(m, gains="retuned")
         assert fig["gain_margin_db"] >= 6.0 and 30.0 <= fig["phase_margin_deg"] <= 62.0
+
+
+def test_capped_gains_lower_only_df_to_ke() -> None:
+    """``gains="capped"``: Kp = min(Table 3 Kp, K_e) with Table 3's Ki/Kp and Kd/Kp; only
+    DF's Table 3 Kp (10.39 V/rad) is above its K_e, and the capped DF loop then meets eq. 46
+    (GM ≥ 6 dB) where Table 3's does not."""
+    for m in MECHS:
+        kp, ki, kd = HYDRAULICS.pid_gains[m]
+        ke = T.amplifier_gain(m)
+        ckp, cki, ckd = T.pid_gains(m, "capped")
+        if m == "DF":
+            assert kp > ke and ckp == pytest.approx(ke, rel=1e-12)
+        else:
+            assert (ckp, cki, ckd) == (kp, ki, kd)
+        assert cki / ckp == pytest.approx(ki / kp, rel=1e-12)
+        assert ckd / ckp == pytest.approx(kd / kp, rel=1e-12)
+    assert T.closed_loop_figures("DF", gains="capped")["gain_margin_db"] >= 6.0
+    with pytest.raises(ValueError, match="capped"):
+        T.pid_gains("DF", "tuned")
 
 
 def test_discrete_pid_law_is_its_transfer_function_and_saturates() -> None:

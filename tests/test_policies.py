@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import swcf_env
-from agents import OpenLoopPolicy, PIDPolicy, ServoPolicy
+from agents import CappedPIDPolicy, OpenLoopPolicy, PIDPolicy, ServoPolicy
 from agents.policies import STAGES
 
 
@@ -228,3 +228,29 @@ def test_pid_crosses_lower_steps_too(height: float) -> None:
     env.close()
     assert info["episode_metrics"]["success"], info["episode_metrics"]
     assert stages[-1] == STAGES[-1]
+
+
+def _airborne_after_crossing(cls: type) -> tuple[bool, int]:
+    env = _env(cls, 0.30)
+    obs, _ = env.reset(seed=0)
+    policy, start, off = cls(env), True, 0
+    while True:
+        action, _ = policy.predict(obs, episode_start=np.array([start]))
+        start = False
+        obs, _, term, trunc, info = env.step(action)
+        if policy.sequence.stage_name == "rear_on":
+            off += bool((np.asarray(info["wheel_normal_force_n"]) <= 50.0).all())
+        if term or trunc:
+            env.close()
+            return bool(info["episode_metrics"]["success"]), off
+
+
+def test_table3_df_gain_bounces_the_chassis_capped_does_not() -> None:
+    """After the crossing (``rear_on``, all wheels on the flat step top, legs back in the
+    travel pose) Table 3's PID keeps the chassis bouncing off its tyres: measured 15 of
+    the 270 control steps with every wheel off the ground (seed 0).  With DF's Kp capped
+    at K_e (the paper's 6.2 dB gain margin) it rolls on: measured 0."""
+    ok, paper = _airborne_after_crossing(PIDPolicy)
+    ok_capped, capped = _airborne_after_crossing(CappedPIDPolicy)
+    assert ok and ok_capped
+    assert paper >= 10 and capped <= 3, (paper, capped)

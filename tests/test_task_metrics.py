@@ -57,3 +57,19 @@ def test_the_recorder_reduces_a_clean_crossing_to_its_bumps() -> None:
         assert m["com_fluctuation_mm"] == pytest.approx(40.0, abs=0.5)
         assert m["contact_fraction"] == {"front": 1.0, "middle": 1.0, "rear": 1.0}
         assert m["mean_wheel_load_n"]["middle"] == pytest.approx(1800.0)
+
+
+def test_airborne_fraction_counts_steps_with_every_wheel_off() -> None:
+    """10 of 100 steps with all six wheels at ≤ 50 N (two of them at exactly 50 N), and
+    5 with only five wheels off: the fraction is 0.10."""
+    rec = EpisodeRecorder(dt=DT, rise_m=0.3)
+    for k in range(100):
+        f = np.full(6, 1800.0)
+        if k < 8:
+            f[:] = 0.0
+        elif k < 10:
+            f[:] = 50.0
+        elif k < 15:
+            f[:5] = 0.0  # one wheel still down: not airborne
+        rec.record(k * DT, 1.0, 0.0, 0.0, f, False, False)
+    assert rec.metrics()["airborne_fraction"] == pytest.approx(0.10)

@@ -16,7 +16,8 @@ filtered by a first-order low-pass of time constant ``Kd/(Kp·N)``, N = 10
 (``Assumptions.pid_derivative_filter_n``). Under this reading Table 3 gives stable loops
 for all three mechanisms (AC, KL well damped; DF GM 1.9 dB, 78 % overshoot); every other
 reading (PID in series before K_e, or the error in degrees) is unstable — see
-:func:`convention_survey`. ``gains="retuned"`` (Kp = K_e) is offered as a named variant.
+:func:`convention_survey`. ``gains="retuned"`` (Kp = K_e) and ``gains="capped"``
+(Kp = min(Kp, K_e): only DF changes) are offered as named variants.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ import numpy as np
 from swcf_env.params import ASSUMPTIONS, HYDRAULICS, Assumptions, HydraulicParams, check_mechanism
 
 __all__ = [
+    "PID_GAINS",
     "DiscretePID",
     "PIDConvention",
     "amplifier_gain",
@@ -251,22 +253,29 @@ class DiscretePID:
         return c * float(self.scale[channel])
 
 
+PID_GAINS = ("paper", "retuned", "capped")
+"""Names of the PID gain sets of :func:`pid_gains`."""
+
+
 def pid_gains(mechanism: str, gains: str = "paper") -> tuple[float, float, float]:
     """Return ``(Kp, Ki, Kd)`` (V/rad, V/(rad·s), V·s/rad) for ``mechanism``.
 
     ``gains="paper"``: Table 3. ``gains="retuned"``: Kp = K_e (the eq. 47 amplifier gain,
-    so the loop has the paper's 10 / 6.22 / 10 dB gain margins) with Table 3's ratios
-    Ki/Kp and Kd/Kp kept; it only matters for THRW&M, whose Table 3 Kp (10.39) exceeds
-    K_e (6.26) and leaves a 1.9 dB gain margin.
+    so each loop has the paper's 10 / 6.22 / 10 dB gain margins) with Table 3's ratios
+    Ki/Kp and Kd/Kp kept; this raises AC's and KL's Kp (12.45 → 26.4, 8.43 → 33.5) and
+    lowers DF's.  ``gains="capped"``: Kp = min(Table 3 Kp, K_e), ratios kept: Table 3
+    except THRW&M, whose Kp (10.39) exceeds K_e (6.26) and leaves a 1.9 dB gain margin.
     """
     check_mechanism(mechanism)
     kp, ki, kd = HYDRAULICS.pid_gains[mechanism]
     if gains == "paper":
         return kp, ki, kd
-    if gains == "retuned":
+    if gains in ("retuned", "capped"):
         ke = amplifier_gain(mechanism)
+        if gains == "capped":
+            ke = min(ke, kp)
         return ke, ki * ke / kp, kd * ke / kp
-    raise ValueError(f"gains must be 'paper' or 'retuned', got {gains!r}")
+    raise ValueError(f"gains must be one of {PID_GAINS}, got {gains!r}")
 
 
 def pid_convention(
