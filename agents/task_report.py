@@ -139,9 +139,9 @@ def bounce_rows(
 
 
 STAGE_PEAK_NOTES = {
-    "front_lift": "front wheels lifted: DF sags under the shifted load (Table 3's Ki ≈ 0.01 "
-    "leaves the loop proportional), the middle wheels push down, the rear wheels lift and "
-    "the chassis rocks on its middle wheels",
+    "front_lift": "front wheels lifted: until the lift has swung the middle wheels ahead of "
+    "the CoM the chassis pitches on its middle wheels, rear wheels off the ground, then drops "
+    "onto them (python -m benchmarks.force_peaks)",
     "rear_climb": "rear wheels driven against the step face, climbing it on traction",
     "rear_on": "Table 3's DF loop sustains a ≈ 7 Hz bounce of the chassis on its tyres "
     "(steps with no wheel in contact; none with DF's Kp capped at K_e)",

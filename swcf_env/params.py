@@ -197,21 +197,22 @@ class Assumptions:
     payload_size: tuple[float, float, float] = (0.6, 0.28, 0.25)
     """Payload box full size (length, width, height), m."""
     chassis_com_x: float = -0.33
-    """Where the whole chassis's centre of mass sits in the initial pose, m along x from
-    the base origin (the front articulations). The payload is placed to put it there.
-    Reason: 4 cm ahead of the middle axle (middle wheels at −0.371 m in the travel pose,
-    midway between front and rear), the balance of a six-wheeler with its engine and tank
-    over the middle axle.  Stage 1 stands on the middle and rear wheels: lifting the
-    front wheels swings the middle wheels forward (to about −0.1 m), so the CoM is
-    behind them; in the rear stage the middle wheels are back near −0.34 … −0.40 m, just
-    behind the CoM, so the rear wheels carry little load while they climb the step
-    face.  Evidence: ``python -m benchmarks.com_sweep`` (the PID with the default
-    crossing sequence, 5 seeds with 0.01 rad reset noise) crosses 300 mm at every value
-    from −0.55 to −0.30 m but 411.1 mm only from −0.40 m forward (−0.55 m, our first
-    choice: 0 of 5; −0.45: 1 of 5; −0.40 … −0.30: 5 of 5, pitch swing 25°); −0.33 m
-    keeps 7 cm from that edge.  (That sweep ran on the earlier rigid-tyre, 1.2 m/s
-    physics; with issue #15's physics −0.20 m tipped the chassis forward onto the
-    step face in the front stage, seed 0.)"""
+    """Where the whole chassis's centre of mass sits in the initial pose, m along x from the
+    base origin (the front articulations). The payload is placed to put it there. Reason: 4
+    cm ahead of the middle axle (middle wheels at −0.371 m in the travel pose, midway
+    between front and rear), the balance of a six-wheeler with its engine and tank over the
+    middle axle. Stage 1 was meant to stand on the middle and rear wheels: lifting the front
+    wheels swings the middle wheels forward (to about −0.1 m), so the CoM ends behind them,
+    but only as the lift goes on; until then the chassis pitches on its middle wheels with
+    the rear wheels off the ground (``python -m benchmarks.force_peaks``, docs/model.md); in
+    the rear stage the middle wheels are back near −0.34 … −0.40 m, just behind the CoM, so
+    the rear wheels carry little load while they climb the step face. Evidence: ``python -m
+    benchmarks.com_sweep`` (the PID with the default crossing sequence, 5 seeds with 0.01
+    rad reset noise) crosses 300 mm at every value from −0.55 to −0.30 m but 411.1 mm only
+    from −0.40 m forward (−0.55 m, our first choice: 0 of 5; −0.45: 1 of 5; −0.40 … −0.30: 5
+    of 5, pitch swing 25°); −0.33 m keeps 7 cm from that edge. (That sweep ran on the
+    earlier rigid-tyre, 1.2 m/s physics; with issue #15's physics −0.20 m tipped the chassis
+    forward onto the step face in the front stage, seed 0.)"""
     front_leg_mass: float = 40.0
     """Front-wheel leg, kg (each)."""
     herringbone_mass: float = 50.0
