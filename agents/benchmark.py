@@ -3,8 +3,9 @@
 For every policy (trained PPO/SAC/TD3 runs found under ``models_dir`` or
 ``agents/pretrained/<algo>/``, plus ``pid`` and ``conventional``) and every step
 height, :func:`agents.evaluate.evaluate_policy_episodes` runs one episode per seed
-(seeds ``seed … seed + n_seeds − 1``). Each metric gets its mean and a 95 %
-percentile-bootstrap confidence interval (numpy only, seeded).
+(seeds ``seed … seed + n_seeds − 1``, 20 by default). Each metric gets its mean and a
+95 % BCa bootstrap confidence interval (``scipy.stats.bootstrap``, seeded; degenerate
+cells are named in the interval's ``method``, :func:`bootstrap_ci`).
 
 Outputs in ``out_dir``:
 
@@ -21,12 +22,14 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
 from agents.evaluate import (
     SCALAR_METRICS,
@@ -65,33 +68,72 @@ CI_METRICS: tuple[str, ...] = (
 
 
 # --------------------------------------------------------------------------- statistics
+BOOTSTRAP_RESAMPLES = 9999
+"""Bootstrap resamples per interval (``scipy.stats.bootstrap``'s default)."""
+CI_METHOD = "BCa"
+"""How every interval of the benchmark is computed (``scipy.stats.bootstrap``'s method)."""
+DEGENERATE_ALL_EQUAL = "all values equal: BCa undefined, bounds = mean"
+"""``method`` of an interval whose values are all equal (e.g. success on every seed)."""
+DEGENERATE_TOO_FEW = "fewer than 2 finite values: no interval"
+"""``method`` of an interval with fewer than two finite values (bounds ``nan``)."""
+
+
 def bootstrap_ci(
     values: Sequence[float] | np.ndarray,
     *,
     confidence: float = 0.95,
-    n_boot: int = 2000,
-    seed: int = 0,
-) -> dict[str, float]:
-    """Mean and percentile-bootstrap CI of the finite ``values``.
+    n_resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int | np.random.Generator = 0,
+) -> dict[str, Any]:
+    """Mean of the finite ``values`` and its bias-corrected and accelerated (BCa)
+    bootstrap confidence interval (``scipy.stats.bootstrap``, ``method="BCa"``), in the
+    unit of ``values``.
 
-    :returns: ``{"mean", "lo", "hi", "n"}``; ``nan`` for no finite value, ``lo = hi =
-        mean`` for one.
+    Degenerate cases, named in ``method``: all finite values equal (BCa's bias
+    correction is undefined) → ``lo = hi = mean`` (:data:`DEGENERATE_ALL_EQUAL`); fewer
+    than two finite values → ``lo = hi = nan`` (:data:`DEGENERATE_TOO_FEW`), ``mean``
+    the one value or ``nan``.  Should scipy still find the bootstrap distribution
+    degenerate, the bounds are ``nan`` and ``method`` says why.
+
+    :param confidence: two-sided confidence level, in (0, 1).
+    :param n_resamples: bootstrap resamples, ≥ 100.
+    :param seed: seed of (or) the ``numpy.random.Generator`` that draws the resamples.
+    :returns: ``{"mean", "lo", "hi", "n", "method"}`` (``n``: finite values used).
     """
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence must be in (0, 1), got {confidence}")
-    x = np.asarray(values, dtype=float)
+    if isinstance(n_resamples, bool) or not isinstance(n_resamples, int) or n_resamples < 100:
+        raise ValueError(f"n_resamples must be an integer ≥ 100, got {n_resamples!r}")
+    x = np.asarray(values, dtype=float).ravel()
     x = x[np.isfinite(x)]
     n = int(x.size)
-    if n == 0:
-        return {"mean": math.nan, "lo": math.nan, "hi": math.nan, "n": 0}
-    mean = float(x.mean())
-    if n == 1:
-        return {"mean": mean, "lo": mean, "hi": mean, "n": 1}
-    rng = np.random.default_rng(seed)
-    means = x[rng.integers(0, n, size=(n_boot, n))].mean(axis=1)
-    alpha = (1.0 - confidence) / 2.0
-    lo, hi = np.quantile(means, [alpha, 1.0 - alpha])
-    return {"mean": mean, "lo": float(lo), "hi": float(hi), "n": n}
+    mean = float(x.mean()) if n else math.nan
+    if n < 2:
+        return {"mean": mean, "lo": math.nan, "hi": math.nan, "n": n, "method": DEGENERATE_TOO_FEW}
+    if np.all(x == x[0]):
+        return {"mean": mean, "lo": mean, "hi": mean, "n": n, "method": DEGENERATE_ALL_EQUAL}
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = stats.bootstrap(
+            (x,),
+            np.mean,
+            n_resamples=n_resamples,
+            confidence_level=confidence,
+            method=CI_METHOD,
+            vectorized=True,
+            rng=rng,
+        )
+    lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    method = CI_METHOD
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        why = "; ".join(sorted({str(w.message).split(".")[0] for w in caught})) or "nan bounds"
+        lo = hi = math.nan
+        method = f"{CI_METHOD} failed: {why}"
+    else:
+        for w in caught:  # anything else scipy had to say is not silenced
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return {"mean": mean, "lo": lo, "hi": hi, "n": n, "method": method}
 
 
 def _metric_values(episodes: Sequence[Mapping[str, Any]], key: str) -> list[float]:
@@ -215,7 +257,7 @@ def run_benchmark(
     algos: Sequence[str] = tuple(ALGOS),
     models_dir: str | Path | None = "runs",
     heights_mm: Sequence[float] = DEFAULT_HEIGHTS_MM,
-    n_seeds: int = 5,
+    n_seeds: int = 20,
     out_dir: str | Path = "out/benchmark",
     *,
     include_baselines: bool = True,
@@ -292,7 +334,7 @@ def run_benchmark(
             "seed": seed,
             "env_overrides": overrides,
             "reference_height_mm": _reference_height(heights),
-            "ci": "95 % percentile bootstrap of the mean, 2000 resamples",
+            "ci": f"95 % {CI_METHOD} bootstrap of the mean, {BOOTSTRAP_RESAMPLES} resamples",
         },
         "policies": [
             {
@@ -316,10 +358,12 @@ def run_benchmark(
 
 
 # --------------------------------------------------------------------------- markdown
-def _cell(ci: Mapping[str, float], digits: int = 1, percent: bool = False) -> str:
+def _cell(ci: Mapping[str, Any], digits: int = 1, percent: bool = False) -> str:
     m, lo, hi = ci["mean"], ci["lo"], ci["hi"]
     if not math.isfinite(m):
         return "—"
+    if not (math.isfinite(lo) and math.isfinite(hi)):  # fewer than 2 values: no interval
+        return f"{100 * m:.0f} % [—]" if percent else f"{m:.{digits}f} [—]"
     if percent:
         return f"{100 * m:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
     return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
@@ -345,7 +389,9 @@ def format_markdown(report: Mapping[str, Any]) -> str:
         "",
         f"Env `{s['env_id']}`, {s['n_seeds']} seed(s) per cell (seeds {s['seed']}–"
         f"{s['seed'] + s['n_seeds'] - 1}), env overrides {s['env_overrides'] or 'none'}. "
-        f"Cells: mean [{s['ci']}]. Units: mm, deg, s, N.",
+        f"Cells: mean [{s['ci']}]. Units: mm, deg, s, N. Where every seed gave the same "
+        "value (e.g. success on all of them) BCa is undefined and the cell shows [mean, mean]; "
+        "[—]: fewer than 2 values.",
         "",
         "## Policies",
         "",
@@ -428,7 +474,8 @@ def plot_success_vs_height(report: Mapping[str, Any], path: Path) -> Path:
         m = np.array([r["ci"]["success"]["mean"] for r in rows]) * 100
         lo = np.array([r["ci"]["success"]["lo"] for r in rows]) * 100
         hi = np.array([r["ci"]["success"]["hi"] for r in rows]) * 100
-        ax.errorbar(h, m, yerr=[m - lo, hi - m], marker="o", capsize=3, label=p["name"])
+        err = np.nan_to_num(np.vstack([m - lo, hi - m]))  # no bar without an interval
+        ax.errorbar(h, m, yerr=err, marker="o", capsize=3, label=p["name"])
     ax.set_xlabel("obstacle height (mm)")
     ax.set_ylabel("success rate (%)")
     ax.set_ylim(-5, 105)

@@ -41,7 +41,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="comma-separated step heights, mm",
     )
     parser.add_argument(
-        "--seeds", type=positive_int, default=5, help="episodes (seeds) per policy×height"
+        "--seeds",
+        type=positive_int,
+        default=20,
+        help="episodes (seeds) per policy×height; the 95 %% BCa intervals want ≥ 20 "
+        "(default %(default)s)",
     )
     parser.add_argument("--seed", type=seed_type, default=0, help="first seed")
     parser.add_argument("--out", type=Path, default=Path("out/benchmark"), help="output folder")

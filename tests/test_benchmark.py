@@ -3,35 +3,93 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import stats
 
 from agents import cmd_benchmark
-from agents.benchmark import best_agent, bootstrap_ci, discover_policies, find_run
+from agents.benchmark import (
+    DEGENERATE_ALL_EQUAL,
+    DEGENERATE_TOO_FEW,
+    best_agent,
+    bootstrap_ci,
+    discover_policies,
+    find_run,
+    run_benchmark,
+)
 from agents.train import parse_block, train
 
 
-def test_bootstrap_ci_properties() -> None:
-    const = bootstrap_ci([2.0, 2.0, 2.0])
-    assert const == {"mean": 2.0, "lo": 2.0, "hi": 2.0, "n": 3}
+def test_bca_interval_of_a_normal_mean_is_the_t_interval() -> None:
+    """For normal data the 95 % interval of the mean is x̄ ± t₀.₉₇₅,ₙ₋₁·s/√n.  Each bound
+    must be within 8 % of that half-width: a 90 % or 99 % interval is 16 % / 31 % off."""
+    for s in range(4):
+        x = np.random.default_rng(s).normal(10.0, 2.0, 100)
+        half = stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size)
+        ci = bootstrap_ci(x, seed=s)
+        assert ci["method"] == "BCa" and ci["n"] == 100
+        assert ci["mean"] == pytest.approx(x.mean())
+        assert ci["lo"] == pytest.approx(x.mean() - half, abs=0.08 * half)
+        assert ci["hi"] == pytest.approx(x.mean() + half, abs=0.08 * half)
+        for level in (0.90, 0.99):
+            other = bootstrap_ci(x, confidence=level, seed=s)
+            assert abs(other["hi"] - (x.mean() + half)) > 0.12 * half, level
+
+
+def test_bca_corrects_the_skew_that_a_percentile_interval_misses() -> None:
+    """Exponential data: the exact 95 % interval of the mean is 2n·x̄/χ²(2n) at 0.975 and
+    0.025.  Over 100 samples of 20, each BCa bound is on average nearer to its exact
+    value than a percentile bootstrap's (written here with numpy), by more than 2.5 % of
+    the bound (measured: 6 % at the lower, 5 % at the upper bound; the percentile
+    interval sits too low)."""
+    n, rng = 20, np.random.default_rng(2024)
+    ratio_bca, ratio_pct = [], []
+    for _ in range(100):
+        x = rng.exponential(2.0, n)
+        exact = 2 * n * x.mean() / stats.chi2.ppf([0.975, 0.025], 2 * n)
+        ci = bootstrap_ci(x, seed=1)
+        means = x[rng.integers(0, n, size=(9999, n))].mean(axis=1)
+        ratio_bca.append(np.array([ci["lo"], ci["hi"]]) / exact)
+        ratio_pct.append(np.quantile(means, [0.025, 0.975]) / exact)
+    bias_bca = np.abs(np.mean(ratio_bca, axis=0) - 1)
+    bias_pct = np.abs(np.mean(ratio_pct, axis=0) - 1)
+    assert np.all(bias_bca < bias_pct - 0.025), (bias_bca, bias_pct)
+
+
+def test_bootstrap_ci_degenerate_cases_and_seeding() -> None:
+    # success on 5 of 5 seeds: BCa is undefined, the bounds are the mean and say so
+    const = bootstrap_ci([1.0] * 5)
+    assert (const["mean"], const["lo"], const["hi"], const["n"]) == (1.0, 1.0, 1.0, 5)
+    assert const["method"] == DEGENERATE_ALL_EQUAL
+    one = bootstrap_ci([5.0, math.nan])
+    assert one["mean"] == 5.0 and one["n"] == 1 and one["method"] == DEGENERATE_TOO_FEW
+    assert math.isnan(one["lo"]) and math.isnan(one["hi"])
+    empty = bootstrap_ci([math.nan, math.inf])
+    assert empty["n"] == 0 and all(math.isnan(empty[k]) for k in ("mean", "lo", "hi"))
+    # 4 of 5: a real interval, inside [0, 1], with the rate inside it
+    rate = bootstrap_ci([1.0, 1.0, 0.0, 1.0, 1.0])
+    assert rate["method"] == "BCa" and 0.0 <= rate["lo"] < 0.8 < rate["hi"] <= 1.0
+    assert bootstrap_ci([math.nan, 1.0, 3.0])["n"] == 2
     x = np.random.default_rng(1).normal(10.0, 2.0, 40)
     a, b = bootstrap_ci(x, seed=3), bootstrap_ci(x, seed=3)
-    assert a == b  # seeded
-    assert a["lo"] < a["mean"] < a["hi"]
-    assert a["mean"] == pytest.approx(x.mean())
-    # the 95 % interval of the mean is near ±1.96·σ/√n
-    half = 1.96 * x.std(ddof=1) / math.sqrt(len(x))
-    assert a["hi"] - a["lo"] == pytest.approx(2 * half, rel=0.25)
-    assert bootstrap_ci([math.nan, 1.0, 3.0])["n"] == 2
-    empty = bootstrap_ci([math.nan])
-    assert empty["n"] == 0 and math.isnan(empty["mean"])
-    assert bootstrap_ci([5.0]) == {"mean": 5.0, "lo": 5.0, "hi": 5.0, "n": 1}
-    wide = bootstrap_ci(x, confidence=0.99, seed=3)
-    assert wide["lo"] <= a["lo"] and wide["hi"] >= a["hi"]
+    assert a == b  # seeded: the same numbers
+    assert bootstrap_ci(x, seed=np.random.default_rng(3)) == a  # a Generator works the same
+    assert bootstrap_ci(x, seed=4)["lo"] != a["lo"]  # and the seed is used
+    for bad in ({"confidence": 1.0}, {"confidence": 0.0}, {"n_resamples": 10}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            bootstrap_ci(x, **bad)
+
+
+def test_benchmark_defaults_to_20_seeds() -> None:
+    parser = argparse.ArgumentParser()
+    cmd_benchmark.add_arguments(parser)
+    assert parser.parse_args([]).seeds == 20
+    assert inspect.signature(run_benchmark).parameters["n_seeds"].default == 20
 
 
 def test_missing_algos_are_not_trained(tmp_path: Path) -> None:
@@ -113,7 +171,8 @@ def test_benchmark_cli_end_to_end(tmp_path: Path) -> None:
     assert {("pid", 300.0), ("conventional", 200.0)} <= evaluated
     for r in report["results"]:
         assert r["env_kwargs"]["obstacle_height"] == pytest.approx(r["height_mm"] / 1000)
-        assert set(r["ci"]["success"]) == {"mean", "lo", "hi", "n"}
+        assert set(r["ci"]["success"]) == {"mean", "lo", "hi", "n", "method"}
+        assert r["ci"]["success"]["method"] == DEGENERATE_TOO_FEW  # one seed: no interval
         assert r["aggregate"]["n_episodes"] == 1
 
     md = (out / "benchmark.md").read_text()
