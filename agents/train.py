@@ -69,6 +69,7 @@ from stable_baselines3.common.vec_env import (
     VecNormalize,
 )
 
+from agents.residual import RESIDUAL_ENV_ID  # registers the residual env id
 from agents.safe_load import (
     UntrustedFileError,
     find_vecnormalize,
@@ -465,8 +466,13 @@ def make_env(
     if vec_env not in VEC_ENVS:
         raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {vec_env!r}")
     if vec_env == "swcf" and n_envs > 1:
-        if not env_id.startswith("SWCF"):
-            raise ValueError(f"vec_env 'swcf' runs SWCF envs only, not {env_id!r}")
+        from swcf_env import ENV_IDS
+
+        if env_id not in ENV_IDS:
+            raise ValueError(
+                f"vec_env 'swcf' runs the bare SWCF envs {sorted(ENV_IDS)} only, not "
+                f"{env_id!r}; use vec_env 'subproc'"
+            )
         from agents.vec_env import make_swcf_vec_env
 
         return make_swcf_vec_env(env_id, n_envs, seed, env_kwargs)
@@ -480,7 +486,9 @@ def make_env(
 
 
 def _import_env_package(env_id: str) -> None:
-    if env_id.startswith("SWCF"):
+    if env_id == RESIDUAL_ENV_ID:
+        importlib.import_module("agents.residual")  # registers it (with swcf_env's ids)
+    elif env_id.startswith("SWCF"):
         importlib.import_module("swcf_env")
 
 

@@ -1,0 +1,237 @@
+"""Residual agents: a learned, bounded correction on top of a reference controller.
+
+:class:`ResidualActionWrapper` is a ``gymnasium.Wrapper`` (the env stays unaware).  It
+holds a reference policy — by default the paper's PID over the crossing sequence,
+:class:`agents.policies.PIDPolicy` — and gives the env
+
+    env action = clip(reference action + scale · a, −1, 1)
+
+for the agent's action ``a`` ∈ [−1, 1]⁶ (entries outside are clipped to [−1, 1] first,
+as the env would clip them, so the correction never exceeds ``scale``).  Actions are the
+env's normalised commands (valve mode: fractions of the 10 V voltage limit), so
+``scale = 0.2`` lets the agent move each valve by at most ±2 V around the PID's command.
+With ``a = 0`` the episode is the reference policy's, bit for bit.
+
+The reference policy is stateful (stage machine, PID integrators): it is reset on every
+``reset()``, rebuilt when the env's declared obstacle height changed since it was built
+(an obstacle-height curriculum), and sees every observation the env returns, once.
+
+``observe_reference=True`` appends the reference action for the current observation
+(6 entries in [−1, 1]) to the observation; the observation space grows to match.
+
+``import agents.residual`` registers :data:`RESIDUAL_ENV_ID` (``SWCF-Residual-v0``,
+:func:`make_residual_env` on ``SWCF-v0``), which ``swcf train --env-id SWCF-Residual-v0``
+and the shipped ``agents/configs/residual_ppo.yaml`` use.
+
+``info`` gains ``reference_action`` (the reference policy's action for the step) and
+``env_action`` (what the env was given), both in the env's action units.  The base env
+puts ``episode_metrics`` into the last step's ``info`` when it ends the episode itself
+(11 s, tip-over); a ``max_episode_steps`` given to ``gym.make`` truncates outside the
+wrapper, where :func:`agents.train.gym_make` adds them (``env.unwrapped.episode_metrics()``
+otherwise).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from agents.policies import OpenLoopPolicy, PIDPolicy, ServoPolicy
+from swcf_env.actions import check_action
+
+RESIDUAL_ENV_ID = "SWCF-Residual-v0"
+"""Registered id of :func:`make_residual_env` (a residual PID agent on ``SWCF-v0``)."""
+
+DEFAULT_SCALE = 0.2
+"""Default bound of the correction, in the env's normalised action units (1 = the full
+command range; valve mode: 0.2 = ±2 V)."""
+
+REFERENCES: dict[str, tuple[type, dict[str, Any]]] = {
+    "pid": (PIDPolicy, {"gains": "paper"}),
+    "conventional": (OpenLoopPolicy, {}),
+    "servo": (ServoPolicy, {}),
+}
+"""``reference_policy`` name → (class in :mod:`agents.policies`, keywords besides the env)."""
+
+
+def check_scale(scale: float, name: str = "scale") -> float:
+    """``scale`` (the correction bound, env action units) as a float; a ``ValueError``
+    naming the argument ``name`` unless it is a real number in (0, 1]."""
+    if isinstance(scale, bool) or not isinstance(scale, int | float | np.floating | np.integer):
+        raise ValueError(f"{name} must be a real number in (0, 1], got {scale!r}")
+    value = float(scale)
+    if not (math.isfinite(value) and 0.0 < value <= 1.0):
+        raise ValueError(f"{name} must be in (0, 1] (the correction bound), got {scale!r}")
+    return value
+
+
+class ResidualActionWrapper(gym.Wrapper):
+    """Agent action ``a`` ∈ [−1, 1]ⁿ → env action ``clip(reference + scale·a, −1, 1)``.
+
+    :param env: the env the reference policy acts on (for the PID: ``action_mode="valve"``,
+        ``frame_skip=10``, :attr:`agents.policies.PIDPolicy.env_kwargs`).
+    :param reference: factory ``env -> policy`` with SB3's ``predict`` and a ``reset()``
+        (default: ``PIDPolicy(env, gains="paper")``); called with this wrapper's ``env``.
+    :param scale: bound of the correction, in (0, 1] (env action units).
+    :param observe_reference: append the reference action to the observation.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        reference: Callable[[gym.Env], Any] | None = None,
+        scale: float = DEFAULT_SCALE,
+        observe_reference: bool = False,
+    ) -> None:
+        super().__init__(env)
+        self.scale = check_scale(scale)
+        if not isinstance(observe_reference, bool):
+            raise ValueError(f"observe_reference must be True or False, got {observe_reference!r}")
+        self.observe_reference = observe_reference
+        box = env.action_space
+        if not (isinstance(box, spaces.Box) and np.all(box.low == -1) and np.all(box.high == 1)):
+            raise ValueError(f"env.action_space must be a Box in [-1, 1], got {box}")
+        self.action_space = spaces.Box(-1.0, 1.0, box.shape, np.float32)
+        n = int(np.prod(box.shape))
+        obs = env.observation_space
+        if observe_reference:
+            if not (isinstance(obs, spaces.Box) and len(obs.shape) == 1):
+                raise ValueError(f"observe_reference needs a 1-D Box observation, got {obs}")
+            self.observation_space = spaces.Box(
+                np.concatenate([obs.low, -np.ones(n)]).astype(obs.dtype),
+                np.concatenate([obs.high, np.ones(n)]).astype(obs.dtype),
+                dtype=obs.dtype,
+            )
+        self._factory = reference if reference is not None else reference_factory("pid")
+        self.reference = self._factory(env)
+        """The reference policy (rebuilt when the obstacle height changes)."""
+        self._built_for = self._declared_height()
+        self._reference_action: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ reference
+    def _declared_height(self) -> float | None:
+        try:
+            return float(self.env.get_wrapper_attr("obstacle_height"))
+        except AttributeError:
+            return None
+
+    def _act_reference(self, obs: np.ndarray) -> np.ndarray:
+        """The reference policy's action (float64) for ``obs``; it advances its state."""
+        action, _ = self.reference.predict(obs, deterministic=True)
+        ref = np.asarray(action, dtype=np.float64).reshape(-1)
+        if ref.shape != (int(np.prod(self.action_space.shape)),):
+            raise ValueError(
+                f"reference policy gave an action of shape {ref.shape}; the env's action "
+                f"space has shape {self.action_space.shape}"
+            )
+        self._reference_action = ref.reshape(self.action_space.shape)
+        return self._reference_action
+
+    @property
+    def reference_action(self) -> np.ndarray:
+        """The reference action for the current observation (env action units)."""
+        if self._reference_action is None:
+            raise gym.error.ResetNeeded("call reset() before reading reference_action")
+        return self._reference_action.copy()
+
+    def _observation(self, obs: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        if not self.observe_reference:
+            return obs
+        return np.concatenate([obs, ref.astype(obs.dtype)])
+
+    # ------------------------------------------------------------------ gymnasium
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset the env and the reference policy (rebuilt if the obstacle height
+        changed); the reference acts on the first observation."""
+        obs, info = self.env.reset(seed=seed, options=options)
+        height = self._declared_height()
+        if height != self._built_for:
+            self.reference = self._factory(self.env)
+            self._built_for = height
+        self.reference.reset()
+        ref = self._act_reference(obs)
+        return self._observation(obs, ref), info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Env step with ``clip(reference + scale·clip(a, −1, 1), −1, 1)``; the reference
+        then acts on the new observation."""
+        if self._reference_action is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        a, _ = check_action(action, self.action_space.shape)  # finite, shape, clipped
+        ref = self._reference_action
+        env_action = np.clip(ref + self.scale * a, -1.0, 1.0)
+        obs, reward, terminated, truncated, info = self.env.step(env_action)
+        info = dict(info)
+        info["reference_action"] = ref.copy()
+        info["env_action"] = env_action
+        ref = self._act_reference(obs)
+        return self._observation(obs, ref), reward, terminated, truncated, info
+
+
+def reference_factory(name: str) -> Callable[[gym.Env], Any]:
+    """``env -> policy`` for ``name`` in :data:`REFERENCES` (``"pid"``, ``"conventional"``,
+    ``"servo"``)."""
+    if name not in REFERENCES:
+        raise ValueError(f"reference_policy must be one of {sorted(REFERENCES)}, got {name!r}")
+    cls, kwargs = REFERENCES[name]
+
+    def factory(env: gym.Env) -> Any:
+        return cls(env, **kwargs)
+
+    factory.__name__ = f"{cls.__name__}_factory"
+    return factory
+
+
+def make_residual_env(
+    base_env_id: str = "SWCF-v0",
+    *,
+    residual_scale: float = DEFAULT_SCALE,
+    observe_reference: bool = False,
+    reference_policy: str = "pid",
+    **env_kwargs: Any,
+) -> gym.Env:
+    """``gym.make(base_env_id, **env_kwargs)`` wrapped in :class:`ResidualActionWrapper`.
+
+    The reference policy's ``env_kwargs`` (PID: ``action_mode="valve"``, ``frame_skip=10``)
+    are the defaults; one that contradicts them (another ``action_mode``) raises
+    ``ValueError`` from the policy, naming it.  The entry point of :data:`RESIDUAL_ENV_ID`.
+
+    :param residual_scale: bound of the correction, in (0, 1] (env action units).
+    :param observe_reference: append the reference action to the observation.
+    :param reference_policy: ``"pid"`` (default), ``"conventional"`` or ``"servo"``.
+    :param env_kwargs: ``gym.make`` keywords of the base env (``obstacle_height`` in m, …).
+    """
+    check_scale(residual_scale, "residual_scale")
+    factory = reference_factory(reference_policy)
+    cls = REFERENCES[reference_policy][0]
+    env = gym.make(base_env_id, **{**cls.env_kwargs, **env_kwargs})
+    try:
+        return ResidualActionWrapper(
+            env, factory, scale=residual_scale, observe_reference=observe_reference
+        )
+    except Exception:
+        env.close()
+        raise
+
+
+def register_residual_env() -> None:
+    """Register :data:`RESIDUAL_ENV_ID` with Gymnasium (idempotent); done on import."""
+    from gymnasium.envs.registration import register, registry
+
+    if RESIDUAL_ENV_ID not in registry:
+        register(
+            id=RESIDUAL_ENV_ID,
+            entry_point="agents.residual:make_residual_env",
+            max_episode_steps=None,  # the base env truncates at 11 s itself
+            disable_env_checker=True,  # as the base ids (swcf_env.register_envs)
+        )
+
+
+register_residual_env()

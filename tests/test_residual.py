@@ -1,0 +1,236 @@
+"""agents.residual: the residual wrapper over the PID, its registration and its training."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from agents.evaluate import evaluate_policy_episodes, load_model
+from agents.policies import PIDPolicy
+from agents.residual import RESIDUAL_ENV_ID, ResidualActionWrapper, make_residual_env
+from agents.train import CONFIG_DIR, apply_overrides, load_config, make_env, train
+
+HEIGHT_M = 0.30
+NOISE = {"reset_noise_scale": 0.01}
+
+
+class _RecordActions(gym.Wrapper):
+    """Keeps every action the env below it is given."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.actions: list[np.ndarray] = []
+
+    def step(self, action: Any) -> Any:
+        self.actions.append(np.array(action, dtype=np.float64))
+        return self.env.step(action)
+
+
+def _pid_env() -> gym.Env:
+    return gym.make("SWCF-v0", obstacle_height=HEIGHT_M, **NOISE, **PIDPolicy.env_kwargs)
+
+
+def test_zero_residual_is_the_pid_episode_bit_for_bit() -> None:
+    """A whole 300 mm episode: the PID run directly and the residual env with a = 0 give
+    the same observations, rewards, actions and ending, bit for bit."""
+    seed = 3
+    env = _pid_env()
+    pid = PIDPolicy(env)
+    obs, _ = env.reset(seed=seed)
+    direct_obs, direct_rew, direct_act = [obs], [], []
+    while True:
+        action, _ = pid.predict(obs)
+        obs, reward, terminated, truncated, info = env.step(action)
+        direct_obs.append(obs)
+        direct_rew.append(reward)
+        direct_act.append(np.asarray(action, dtype=np.float64))
+        if terminated or truncated:
+            direct_end, direct_metrics = (terminated, truncated), info["episode_metrics"]
+            break
+    env.close()
+
+    res = make_residual_env(obstacle_height=HEIGHT_M, **NOISE)
+    obs, _ = res.reset(seed=seed)
+    res_obs, res_rew, res_act = [obs], [], []
+    zero = np.zeros(6, dtype=np.float32)
+    while True:
+        obs, reward, terminated, truncated, info = res.step(zero)
+        res_obs.append(obs)
+        res_rew.append(reward)
+        res_act.append(info["env_action"])
+        if terminated or truncated:
+            res_end, res_metrics = (terminated, truncated), info["episode_metrics"]
+            break
+    res.close()
+
+    assert len(res_obs) == len(direct_obs) > 1000  # the whole 11-s episode at 100 Hz
+    assert np.array_equal(np.stack(res_obs), np.stack(direct_obs))
+    assert np.array_equal(np.array(res_rew), np.array(direct_rew))
+    assert np.array_equal(np.stack(res_act), np.stack(direct_act))
+    assert res_end == direct_end
+    assert direct_metrics["success"] and res_metrics == direct_metrics
+
+
+def test_the_correction_is_bounded_by_scale() -> None:
+    """What the env receives is clip(reference + scale·clip(a, −1, 1), −1, 1): a = ±1 moves
+    each unclipped entry by exactly ±scale; a beyond ±1 by no more."""
+    scale = 0.15
+    recorder = _RecordActions(_pid_env())
+    env = ResidualActionWrapper(recorder, scale=scale)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    agent_actions = [np.ones(6), -np.ones(6), np.full(6, 7.0), rng.uniform(-1, 1, 6)]
+    agent_actions += [rng.uniform(-1, 1, 6) for _ in range(60)]
+    for a in agent_actions:
+        ref = env.reference_action
+        _, _, terminated, truncated, info = env.step(a.astype(np.float32))
+        sent = recorder.actions[-1]
+        a_in = np.clip(a.astype(np.float32).astype(np.float64), -1, 1)
+        assert np.array_equal(info["reference_action"], ref)
+        np.testing.assert_allclose(sent, np.clip(ref + scale * a_in, -1, 1), rtol=0, atol=1e-12)
+        assert np.all(np.abs(sent - ref) <= scale + 1e-12)
+        free = np.abs(ref + scale * a_in) < 1.0
+        if np.all(np.abs(a) >= 1):  # a = ±1 (or beyond): exactly ±scale where unclipped
+            np.testing.assert_allclose(
+                (sent - ref)[free], scale * np.sign(a)[free], rtol=0, atol=1e-12
+            )
+        assert not (terminated or truncated)
+    # the reference actions were not all 0: the test saw the PID at work
+    assert np.ptp(np.stack(recorder.actions)) > 2 * scale
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.full(6, np.nan, np.float32))
+    env.close()
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.1, 1.5, math.nan, math.inf, True, "0.2", None])
+def test_bad_scale_raises_naming_the_argument(bad: Any) -> None:
+    with pytest.raises(ValueError, match=r"residual_scale must be .*\(0, 1\]"):
+        make_residual_env(obstacle_height=HEIGHT_M, residual_scale=bad)
+    env = _pid_env()
+    with pytest.raises(ValueError, match=r"^scale must be .*\(0, 1\]"):
+        ResidualActionWrapper(env, scale=bad)
+    env.close()
+
+
+def test_bad_reference_or_action_mode_raises() -> None:
+    with pytest.raises(ValueError, match="reference_policy must be one of"):
+        make_residual_env(reference_policy="lqr")
+    with pytest.raises(ValueError, match="action_mode='valve'"):
+        make_residual_env(action_mode="stroke")
+    with pytest.raises(ValueError, match="observe_reference"):
+        make_residual_env(observe_reference="yes")
+
+
+def test_reset_resets_the_reference() -> None:
+    """After 400 steps the PID's stage machine has moved on and its integrators hold
+    state; a reset with the same seed replays the first episode's start exactly."""
+    env = make_residual_env(obstacle_height=HEIGHT_M, **NOISE)
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-1, 1, (400, 6)).astype(np.float32)
+
+    def run(n: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        obs, _ = env.reset(seed=5)
+        out, refs = [obs], [env.reference_action]
+        for a in actions[:n]:
+            obs, *_ = env.step(a)
+            out.append(obs)
+            refs.append(env.reference_action)
+        return out, refs
+
+    first_obs, first_refs = run(400)
+    assert env.get_wrapper_attr("reference").sequence.stage_name != "approach"
+    again_obs, again_refs = run(50)
+    assert np.array_equal(np.stack(again_obs), np.stack(first_obs[:51]))
+    assert np.array_equal(np.stack(again_refs), np.stack(first_refs[:51]))
+    # a new obstacle height (an obstacle-height curriculum): the reference is rebuilt for it
+    env.unwrapped.set_obstacle_height(0.20)
+    env.reset(seed=5)
+    assert env.get_wrapper_attr("reference").sequence.known_height == pytest.approx(0.20)
+    env.close()
+
+
+def test_observe_reference_appends_the_reference_action() -> None:
+    plain = make_residual_env(obstacle_height=HEIGHT_M, **NOISE)
+    seen = make_residual_env(obstacle_height=HEIGHT_M, observe_reference=True, **NOISE)
+    n = plain.observation_space.shape[0]
+    assert seen.observation_space.shape == (n + 6,)
+    assert np.all(seen.observation_space.low[n:] == -1) and np.all(
+        seen.observation_space.high[n:] == 1
+    )
+    o_plain, _ = plain.reset(seed=2)
+    o_seen, _ = seen.reset(seed=2)
+    a = np.full(6, 0.5, np.float32)
+    for _ in range(30):
+        assert np.array_equal(o_seen[:n], o_plain)
+        assert np.array_equal(o_seen[n:], seen.reference_action)
+        assert seen.observation_space.contains(o_seen)
+        o_plain, *_ = plain.step(a)
+        o_seen, *_ = seen.step(a)
+    assert np.any(o_seen[n:] != 0)
+    plain.close()
+    seen.close()
+
+
+@pytest.mark.parametrize("observe_reference", [False, True])
+def test_gymnasium_and_sb3_env_checkers_pass(observe_reference: bool) -> None:
+    """Both checkers on the wrapper (not the bare env), every other warning an error; the
+    base env's observation bounds are ±inf by design (tests/test_env.py)."""
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(RESIDUAL_ENV_ID, obstacle_height=HEIGHT_M, observe_reference=observe_reference,
+                   **NOISE)  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warnings.filterwarnings("ignore", message=".*different from the unwrapped version")
+        warnings.filterwarnings("ignore", message=".*observation space m.* is -?infinity")
+        check_env(env, skip_render_check=True)
+        sb3_check_env(env, warn=True, skip_render_check=True)
+    env.close()
+
+
+def test_the_residual_id_runs_in_subprocess_workers_and_not_in_the_swcf_vec_env() -> None:
+    """SubprocVecEnv workers (forkserver: no inherited registry) build it by id."""
+    env = make_env(RESIDUAL_ENV_ID, 2, 0, {"obstacle_height": HEIGHT_M, "max_episode_steps": 5})
+    try:
+        obs = env.reset()
+        assert obs.shape == (2, env.observation_space.shape[0])
+        for _ in range(6):
+            obs, _, dones, infos = env.step(np.zeros((2, 6), np.float32))
+        assert all("reference_action" in i for i in infos)
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="subproc"):
+        make_env(RESIDUAL_ENV_ID, 2, 0, vec_env="swcf")
+
+
+def test_shipped_residual_config_trains_reloads_and_evaluates(tmp_path: Path) -> None:
+    """The shipped residual config through agents.train.train (one short rollout): the
+    saved model reloads on the residual env, acts inside its space, and evaluates."""
+    cfg = load_config(CONFIG_DIR / "residual_ppo.yaml", "ppo", RESIDUAL_ENV_ID)
+    assert cfg.policy_kwargs["log_std_init"] == -2.0
+    assert cfg.env_kwargs["residual_scale"] == 0.2 and cfg.env_kwargs["observe_reference"]
+    cfg = apply_overrides(cfg, timesteps=256, env_kwargs={"max_episode_steps": 64})
+    cfg.algo_kwargs = {**cfg.algo_kwargs, "n_steps": 128, "batch_size": 64, "n_epochs": 1}
+    result = train(cfg, tmp_path / "run", eval_freq=0, save_freq=0, progress_bar=False,
+                   verbose=0, log=lambda _: None)  # fmt: skip
+    assert result.num_timesteps == 256
+    loaded = load_model(tmp_path / "run")
+    assert loaded.env_id == RESIDUAL_ENV_ID
+    env = gym.make(loaded.env_id, **loaded.env_kwargs)
+    assert loaded.model.observation_space.shape == env.observation_space.shape
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):
+        action, _ = loaded.predict(obs[None], deterministic=True)
+        assert action.shape == (1, 6) and env.action_space.contains(action[0])
+        obs, *_ = env.step(action[0])
+    env.close()
+    res = evaluate_policy_episodes(loaded, loaded.env_id, loaded.env_kwargs, episodes=1)
+    [ep] = res["episodes"]
+    assert ep["length"] == 64 and ep["has_metrics"]
