@@ -14,7 +14,9 @@ Outputs in ``out_dir``:
 * ``benchmark.md`` — success rate vs height, the paper's metrics per height (mean
   [95 % CI]), and the paper's ADAMS numbers at 300 mm for reference.
 * ``success_vs_height.png``, ``metrics_bars.png``, ``learning_curves.png``
-  (from each run's ``eval/evaluations.npz``) and ``comparison_<H>mm.png`` (CoM height
+  (from each run's ``eval/evaluations.npz``), ``learning_curve_vs_pid.png`` (success and
+  CoM fluctuation vs env steps from each run's ``eval/learning_curve.jsonl``, the PID's
+  level at the reference height as a line) and ``comparison_<H>mm.png`` (CoM height
   and frame swing over time: best agent vs PID at the reference height).
 """
 
@@ -41,6 +43,7 @@ from agents.evaluate import (
     rollout_traces,
     to_jsonable,
 )
+from agents.learning_curve import plot_learning_curve, read_learning_curve
 from agents.train import ALGOS, CONFIG_FILE, MODEL_FILE
 
 DEFAULT_HEIGHTS_MM: tuple[float, ...] = (100.0, 200.0, 300.0, 411.1, 450.0)
@@ -550,6 +553,35 @@ def plot_learning_curves(entries: Sequence[PolicyEntry], path: Path) -> Path | N
     return path
 
 
+def plot_learning_curves_vs_pid(
+    report: Mapping[str, Any], entries: Sequence[PolicyEntry], path: Path
+) -> Path | None:
+    """Success rate and CoM fluctuation against environment steps of each agent's
+    ``eval/learning_curve.jsonl`` (:mod:`agents.learning_curve`), with the PID's level of
+    this benchmark at the reference height as a line; ``None`` when no run has a log."""
+    curves = {}
+    for e in entries:
+        if e.run_dir is None:
+            continue
+        try:
+            curves[e.name] = read_learning_curve(e.run_dir)
+        except FileNotFoundError:  # runs trained before the log existed
+            continue
+    curves = {k: v for k, v in curves.items() if v}
+    if not curves:
+        return None
+    ref = report["settings"]["reference_height_mm"]
+    row = _find(report, "pid", ref)
+    pid, label = None, "PID"
+    if row is not None:
+        agg = row["aggregate"]
+        pid = {"success_rate": agg["success_rate"], "com_fluctuation_mm": agg["com_fluctuation_mm"]}
+        label = f"PID, {ref:g} mm, {agg['n_episodes']} seeds"
+    return plot_learning_curve(
+        curves, path.parent, pid=pid, pid_label=label, filename=path.name
+    ).path
+
+
 def plot_comparison(
     traces: Mapping[str, Mapping[str, Any]], height_mm: float, path: Path
 ) -> Path | None:
@@ -610,6 +642,9 @@ def make_plots(
         plot_success_vs_height(report, out / "success_vs_height.png") if have else None,
         plot_metric_bars(report, ref, out / "metrics_bars.png") if have else None,
         plot_learning_curves(entries, out / "learning_curves.png"),
+        plot_learning_curves_vs_pid(report, entries, out / "learning_curve_vs_pid.png")
+        if have
+        else None,
     ]
     by_name = {e.name: e for e in entries if e.status == "ok"}
     chosen = [best_agent(report, ref), "pid"]

@@ -22,6 +22,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "evaluate": ("agents.cmd_evaluate", "paper metrics of a trained model or a reference policy"),
     "benchmark": ("agents.cmd_benchmark", "trained agents vs PID/conventional over step heights"),
     "bench": ("agents.cmd_bench", "performance suite: mj_step, SWCF/Ant rates, PID, PPO fps"),
+    "curve": ("agents.cmd_curve", "learning curves of training runs with the PID's level"),
 }
 
 

@@ -51,6 +51,14 @@ DEFAULT_SCALE = 0.2
 """Default bound of the correction, in the env's normalised action units (1 = the full
 command range; valve mode: 0.2 = ±2 V)."""
 
+WRAPPER_KWARGS: tuple[str, ...] = (
+    "base_env_id",
+    "residual_scale",
+    "observe_reference",
+    "reference_policy",
+)
+"""Keywords of :func:`make_residual_env` that are not the base env's."""
+
 REFERENCES: dict[str, tuple[type, dict[str, Any]]] = {
     "pid": (PIDPolicy, {"gains": "paper"}),
     "conventional": (OpenLoopPolicy, {}),

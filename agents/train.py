@@ -23,7 +23,11 @@ when ``n_envs > 1``), ``VecNormalize``, ``EvalCallback``, ``CheckpointCallback``
 and writes the run folder::
 
     DIR/model.zip  DIR/vecnormalize.npz  DIR/config.yaml
-    DIR/checkpoints/  DIR/eval/evaluations.npz  DIR/tb/
+    DIR/checkpoints/  DIR/eval/evaluations.npz  DIR/eval/learning_curve.jsonl  DIR/tb/
+
+``eval/learning_curve.jsonl``: one JSON line per evaluation — env steps, success rate,
+CoM fluctuation and frame swings of the evaluation episodes (:mod:`agents.learning_curve`,
+drawn by ``swcf curve``).
 """
 
 from __future__ import annotations
@@ -69,6 +73,7 @@ from stable_baselines3.common.vec_env import (
     VecNormalize,
 )
 
+from agents.learning_curve import LearningCurveEval
 from agents.residual import RESIDUAL_ENV_ID  # registers the residual env id
 from agents.safe_load import (
     UntrustedFileError,
@@ -77,6 +82,7 @@ from agents.safe_load import (
     load_vecnormalize,
     save_vecnormalize,
 )
+from swcf_env.wrappers import EpisodeMetricsInfo
 
 ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3}
 """Algorithm name (as on the command line) → SB3 class."""
@@ -499,7 +505,12 @@ def gym_make(env_id: str, **kwargs: Any) -> gym.Env:
     do not inherit the parent's registry) can build SWCF envs.
     """
     _import_env_package(env_id)
-    return gym.make(env_id, **kwargs)
+    env = gym.make(env_id, **kwargs)
+    if hasattr(env.unwrapped, "episode_metrics") and not isinstance(env, EpisodeMetricsInfo):
+        # a wrapped id (SWCF-Residual-v0) with max_episode_steps: the TimeLimit is outside
+        # the base env's metrics wrapper, so the last step's info would lack them
+        env = EpisodeMetricsInfo(env)
+    return env
 
 
 def _worker_gym_make(env_id: str, **kwargs: Any) -> gym.Env:
@@ -857,7 +868,7 @@ def train(
                 gamma=env.gamma,
                 epsilon=env.epsilon,
             )
-        eval_cb = EvalCallback(
+        eval_cb = LearningCurveEval(  # EvalCallback + eval/learning_curve.jsonl
             eval_env,
             n_eval_episodes=n_eval_episodes,
             eval_freq=max(eval_freq // config.n_envs, 1),
@@ -866,6 +877,7 @@ def train(
             callback_on_new_best=_SaveVecNormalizeOnBest(eval_dir / "best_vecnormalize.npz"),
             deterministic=True,
             verbose=verbose,
+            keep_until=model.num_timesteps if resume_path is not None else None,
         )
         if resume_path is not None:
             _prefill_eval_history(

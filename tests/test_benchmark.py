@@ -181,5 +181,6 @@ def test_benchmark_cli_end_to_end(tmp_path: Path) -> None:
     assert "not trained" in md and "## Success rate vs obstacle height" in md
     assert "## Paper metrics at 300 mm" in md and "paper ADAMS, pid" in md
     for png in ("success_vs_height.png", "metrics_bars.png", "learning_curves.png",
-                "comparison_300mm.png"):  # fmt: skip
+                "learning_curve_vs_pid.png", "comparison_300mm.png"):  # fmt: skip
         assert (out / png).stat().st_size > 1000, png
+        assert str(out / png) in report["plots"]

@@ -74,7 +74,7 @@ def test_task_rows_report_the_crossing() -> None:
 
 @pytest.mark.parametrize(
     "command",
-    ["paper", "docs", "demo", "model", "train", "evaluate", "benchmark", "bench"],
+    ["paper", "docs", "demo", "model", "train", "evaluate", "benchmark", "bench", "curve"],
 )
 def test_every_cli_command_has_help(command: str, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exc:

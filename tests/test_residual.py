@@ -15,7 +15,7 @@ from gymnasium.utils.env_checker import check_env
 from agents.evaluate import evaluate_policy_episodes, load_model
 from agents.policies import PIDPolicy
 from agents.residual import RESIDUAL_ENV_ID, ResidualActionWrapper, make_residual_env
-from agents.train import CONFIG_DIR, apply_overrides, load_config, make_env, train
+from agents.train import CONFIG_DIR, apply_overrides, gym_make, load_config, make_env, train
 
 HEIGHT_M = 0.30
 NOISE = {"reset_noise_scale": 0.01}
@@ -234,3 +234,18 @@ def test_shipped_residual_config_trains_reloads_and_evaluates(tmp_path: Path) ->
     res = evaluate_policy_episodes(loaded, loaded.env_id, loaded.env_kwargs, episodes=1)
     [ep] = res["episodes"]
     assert ep["length"] == 64 and ep["has_metrics"]
+
+
+def test_training_envs_put_the_metrics_into_a_time_limited_last_step() -> None:
+    """gym.make's max_episode_steps truncates outside the wrapper, after the base env's
+    metrics wrapper; agents.train.gym_make (training and evaluation envs) adds them."""
+    kwargs = {"obstacle_height": HEIGHT_M, "max_episode_steps": 5}
+    for make, has_metrics in ((gym.make, False), (gym_make, True)):
+        env = make(RESIDUAL_ENV_ID, **kwargs)
+        env.reset(seed=0)
+        for _ in range(5):
+            *_, truncated, info = env.step(np.zeros(6, np.float32))
+        assert truncated and ("episode_metrics" in info) == has_metrics
+        if has_metrics:
+            np.testing.assert_equal(info["episode_metrics"], env.unwrapped.episode_metrics())
+        env.close()
