@@ -62,9 +62,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--reset-noise",
         type=float,
-        default=0.01,
-        help="reset_noise_scale (rad) of every env, so that seeds differ (SWCF-v0's own "
-        "default is 0: every seed identical); default %(default)s",
+        default=None,
+        help="reset_noise_scale (rad) of every env (default: the env's own, 0.01 rad, "
+        "so that seeds differ)",
     )
     parser.add_argument(
         "--no-pretrained", action="store_true", help="do not look in agents/pretrained/"
