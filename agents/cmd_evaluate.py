@@ -65,6 +65,8 @@ def evaluate_from_args(args: argparse.Namespace) -> dict[str, Any]:
         reference_policy_env_kwargs,
         reference_policy_factory,
     )
+    from swcf_env import ENV_IDS
+    from swcf_env.config import other_terrain_keywords
 
     overrides: dict[str, Any] = {}
     if args.obstacle_height_mm is not None:
@@ -79,6 +81,13 @@ def evaluate_from_args(args: argparse.Namespace) -> dict[str, Any]:
         policy: Any = load_model(args.model, trust=args.trust)
         env_id = args.env_id or policy.env_id
         env_kwargs = {**policy.env_kwargs, **overrides}
+        if env_id != policy.env_id and env_id in ENV_IDS:
+            # the model's own keywords of the other terrain (e.g. a step height) do not apply
+            for n in other_terrain_keywords(policy.env_kwargs, ENV_IDS[env_id]):
+                if n not in overrides:
+                    print(f"swcf evaluate: {n} of the model's env not used on {env_id}",
+                          file=sys.stderr)  # fmt: skip
+                    del env_kwargs[n]
         name = f"{policy.algo}:{args.model}"
     else:
         env_id = args.env_id or "SWCF-v0"

@@ -16,7 +16,10 @@ target leg angle becomes a cylinder command:
 
 They read only the observation (through the env's public
 :class:`~swcf_env.env.ObservationLayout`) and the obstacle height when the task states
-it (``obstacle_height`` given, or the env's declared height); no simulator internals.
+it (``obstacle_height`` given, or the env's declared height when it is > 0; otherwise, as
+on a forest course, the first edge's rise in the observed profile); no simulator
+internals.  The sequence crosses one obstacle: after ``rear_on`` it stays in the travel
+posture.
 
 Crossing sequence (stage switching from observed wheel/terrain positions, not a clock):
 
@@ -259,7 +262,9 @@ class _ReferencePolicy:
                 f"{type(self).__name__} needs action_mode={self.required_mode!r}, env has {mode!r}"
             )
         if obstacle_height is None:
-            obstacle_height = float(env.get_wrapper_attr("obstacle_height"))
+            declared = float(env.get_wrapper_attr("obstacle_height"))
+            # no declared step (a forest course): each edge's height is read off the profile
+            obstacle_height = declared if declared > 0.0 else None
         self.sequence = CrossingSequence(self.layout, obstacle_height, config)
         self.sign = self.sequence.cylinders.direction
         self._started = False

@@ -190,6 +190,11 @@ class EnvConfig:
         return self.frame_skip * self.physics_timestep
 
 
+def other_terrain_keywords(given: Mapping[str, Any], terrain: str) -> list[str]:
+    """Names in ``given`` that apply only to a terrain other than ``terrain``."""
+    return sorted(n for n in given if n in KEYWORDS and KEYWORDS[n].terrain not in (None, terrain))
+
+
 def make_config(given: Mapping[str, Any]) -> EnvConfig:
     """Check the keywords ``given`` (the rest take :data:`KEYWORDS` defaults) and build
     the config. Raises TypeError for an unknown keyword or a wrong type, ValueError for a

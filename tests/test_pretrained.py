@@ -65,3 +65,25 @@ def test_shipped_agent_crosses_300mm_on_the_claimed_seeds() -> None:
         episodes=5, seed=0,
     )  # fmt: skip
     assert sum(e["success"] for e in result["episodes"]) >= 1
+
+
+def test_evaluate_on_the_forest_drops_the_models_step_height(capsys) -> None:
+    """The shipped agent's run config sets ``obstacle_height`` (a step-terrain keyword);
+    ``swcf evaluate --env-id SWCF-Forest-v1`` runs it on a course without it, and says so,
+    instead of failing on the other terrain's keyword."""
+    from agents.cli import main
+
+    rc = main(["evaluate", "--model", "pretrained:ppo", "--env-id", "SWCF-Forest-v1",
+               "--episodes", "1", "--max-episode-steps", "5", "--no-progress-bar"])  # fmt: skip
+    out = capsys.readouterr()
+    assert rc == 0
+    assert "obstacle_height of the model's env not used on SWCF-Forest-v1" in out.err
+    assert "SWCF-Forest-v1" in out.out and "obstacle_height" not in out.out
+
+
+def test_other_terrain_keywords_names_only_the_other_terrains() -> None:
+    from swcf_env.config import other_terrain_keywords
+
+    given = {"obstacle_height": 0.3, "course_length": 2.0, "frame_skip": 10, "nope": 1}
+    assert other_terrain_keywords(given, "forest") == ["obstacle_height"]
+    assert other_terrain_keywords(given, "step") == ["course_length"]
