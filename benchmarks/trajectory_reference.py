@@ -2,16 +2,22 @@
 
 ``python benchmarks/trajectory_reference.py record OUT.json`` runs, from seed 0: the PID
 crossing of the 300 mm step (``agents.policies.PIDPolicy``, 11 s), a random-action
-``SWCF-v0`` episode, and 200 random valve-mode steps with drive actions, privileged
-observations, observation noise and domain randomisation; it stores each episode's final
-``qpos``/``qvel``, every reward, every observation's sum and the episode metrics.
-``… compare A.json B.json`` prints the largest absolute difference per episode (0: bit for
-bit). Run ``record`` on both commits (``PYTHONPATH=<checkout>``), then ``compare``.
+``SWCF-v0`` episode, 200 random valve-mode steps with drive actions, privileged
+observations, observation noise and domain randomisation, 200 random steps of
+``SWCF-Forest-v1``, and 200 random stroke steps with every fault kind; it stores each
+episode's final ``qpos``/``qvel``, every reward, every observation's sum and the episode
+metrics, and SHA-256 digests of every observation's bytes, every ``info`` (keys in order,
+each value's type and value: array dtype, shape and bytes, floats bit for bit) and, for
+the PID, every action.  ``… compare A.json B.json`` prints the largest absolute
+difference per episode (0: bit for bit; a digest that differs counts as inf).  Run
+``record`` on both commits (``PYTHONPATH=<checkout>``; with and without ``SWCF_NUMBA=0``),
+then ``compare``.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 from collections.abc import Callable
@@ -25,14 +31,44 @@ import swcf_env  # noqa: F401  (registers the envs)
 from agents.policies import PIDPolicy
 
 
+def _feed(h: Any, value: Any) -> None:
+    """Hash ``value`` with its type: arrays by dtype, shape and bytes, floats bit for bit,
+    containers entry by entry (dict keys in order)."""
+    h.update(type(value).__name__.encode())
+    if isinstance(value, np.ndarray):
+        h.update(f"{value.dtype.str}{value.shape}".encode())
+        h.update(np.ascontiguousarray(value).tobytes())
+    elif isinstance(value, dict):
+        for k, v in value.items():
+            h.update(repr(k).encode())
+            _feed(h, v)
+    elif isinstance(value, list | tuple):
+        h.update(str(len(value)).encode())
+        for v in value:
+            _feed(h, v)
+    elif isinstance(value, float):
+        h.update(value.hex().encode())
+    else:
+        h.update(repr(value).encode())
+
+
 def _episode(
-    env: gym.Env, act: Callable[[np.ndarray], Any], seed: int, steps: int | None = None
-) -> dict[str, Any]:
-    obs, _ = env.reset(seed=seed)
+    env: gym.Env, act: Callable[[np.ndarray], Any], seed: int, steps: int | None = None,
+    options: dict[str, Any] | None = None,
+) -> dict[str, Any]:  # fmt: skip
+    obs, info = env.reset(seed=seed, options=options)
     env.action_space.seed(seed)
+    obs_h, info_h, act_h = hashlib.sha256(), hashlib.sha256(), hashlib.sha256()
+    _feed(obs_h, obs)
+    _feed(info_h, info)
     obs_sum, rewards, n = [float(np.sum(obs))], [], 0
     while True:
-        obs, r, term, trunc, info = env.step(act(obs))
+        a = act(obs)
+        _feed(act_h, a)
+        obs, r, term, trunc, info = env.step(a)
+        _feed(obs_h, obs)
+        _feed(info_h, info)
+        _feed(info_h, r)
         obs_sum.append(float(np.sum(obs)))
         rewards.append(float(r))
         n += 1
@@ -42,7 +78,8 @@ def _episode(
     metrics = info.get("episode_metrics") or u.episode_metrics()
     return {"steps": n, "qpos": u.data.qpos.tolist(), "qvel": u.data.qvel.tolist(),
             "reward": rewards, "obs_sum": obs_sum, "terminated": bool(term),
-            "truncated": bool(trunc), "metrics": metrics}  # fmt: skip
+            "truncated": bool(trunc), "metrics": metrics, "obs_digest": obs_h.hexdigest(),
+            "info_digest": info_h.hexdigest(), "action_digest": act_h.hexdigest()}  # fmt: skip
 
 
 def record() -> dict[str, Any]:
@@ -64,6 +101,19 @@ def record() -> dict[str, Any]:
     env = gym.make("SWCF-v0", action_mode="valve", drive_mode="action", privileged=True,
                    obs_noise_scale=0.01, domain_randomization=dr)  # fmt: skip
     out["valve_randomised"] = _episode(env, lambda o: env.action_space.sample(), 0, 200)
+    env = gym.make("SWCF-Forest-v1")
+    out["forest"] = _episode(env, lambda o: env.action_space.sample(), 0, 200)
+    env = gym.make("SWCF-v0", obstacle_height=0.30)
+    faults = {
+        "stuck_valve": {"cylinder": 4, "voltage_v": 3.0, "start_s": 0.5},
+        "supply_pressure_drop": {"fraction": 0.3, "start_s": 1.0},
+        "leak": {"cylinder": 0, "leakage_m3_s_pa": 2e-11, "start_s": 1.5},
+        "sensor": [{"observations": ["roll_pitch"], "start_s": 2.0, "duration_s": 0.5},
+                   {"observations": [22], "mode": "noise", "noise_std": 0.05}],
+    }  # fmt: skip
+    out["faults"] = _episode(
+        env, lambda o: 0.3 * env.action_space.sample(), 0, 200, {"faults": faults}
+    )
     return out
 
 
