@@ -20,6 +20,7 @@ Both give the same trajectory (tests/test_fast_path.py).
 from __future__ import annotations
 
 import ctypes
+import math
 import weakref
 from collections.abc import Sequence
 from typing import Any
@@ -28,7 +29,8 @@ import mujoco
 import numpy as np
 
 from swcf_env._numba import enabled as numba_enabled
-from swcf_env.hydraulics.bank import CylinderBank, hydraulic_substep
+from swcf_env._numba import jit_all
+from swcf_env.hydraulics.bank import S_P, CylinderBank, hydraulic_substep
 
 __all__ = ["BACKENDS", "HydraulicLoop", "compiled_callback", "reflected_mass"]
 
@@ -59,6 +61,56 @@ def _control_body(
         stroke, qpos, leg, target, gain, ctl[0], volts, override, tvel, ten, ctrl, act,
         st, per, sc,
     )  # fmt: skip
+
+
+def end_period(
+    fsum: np.ndarray,
+    sensordata: np.ndarray,
+    touch: np.ndarray,
+    inv_n: float,
+    touch_mean: np.ndarray,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    pressure: np.ndarray,
+    warning_counts: np.ndarray,
+    fatal: np.ndarray,
+) -> bool:
+    """End of a control period of ``1 / inv_n`` steps: add the touch sensors of the last
+    step to ``fsum``, write their mean into ``touch_mean``; True when every ``qpos`` and
+    ``qvel`` entry is finite, the load pressures (Pa) have a finite sum and MuJoCo counted
+    none of the ``fatal`` warnings (``warning_counts``: ``MjData.warning.number``)."""
+    for j in range(touch.shape[0]):
+        fsum[j] += sensordata[touch[j]]
+        touch_mean[j] = fsum[j] * inv_n
+    for k in range(qpos.shape[0]):
+        if not math.isfinite(qpos[k]):
+            return False
+    for k in range(qvel.shape[0]):
+        if not math.isfinite(qvel[k]):
+            return False
+    total = 0.0
+    for k in range(pressure.shape[0]):
+        total += pressure[k]
+    if not math.isfinite(total):
+        return False
+    healthy = True
+    for k in range(fatal.shape[0]):
+        if warning_counts[fatal[k]] > 0:
+            healthy = False
+    return healthy
+
+
+_END_PERIOD: Any = None
+
+
+def _end_period() -> Any:
+    """:func:`end_period` compiled by numba (once per process), or the function itself
+    without numba or with ``SWCF_NUMBA=0``."""
+    global _END_PERIOD
+    if _END_PERIOD is None:
+        compiled = jit_all(end_period)
+        _END_PERIOD = compiled[0] if compiled is not None else end_period
+    return _END_PERIOD
 
 
 _COMPILED: Any = None
@@ -138,7 +190,9 @@ class HydraulicLoop:
     ``tendon_ids``: the tendon whose velocity is each cylinder's piston velocity;
     ``actuator_ids``: the cylinder motors; ``leg_qpos``: the qpos address each cylinder's
     stroke servo reads; ``gain``: the servo gain, V/rad (K_e·sign(dθ/dL)); ``touch_adr``:
-    sensordata addresses summed over a control period (:attr:`touch_mean`).
+    sensordata addresses summed over a control period (:attr:`touch_mean`);
+    ``fatal_warnings``: ``mujoco.mjtWarning`` values that :meth:`advance` reports as an
+    unhealthy state.
     """
 
     def __init__(
@@ -153,6 +207,7 @@ class HydraulicLoop:
         gain: np.ndarray,
         voltage_limit: float,
         touch_adr: Sequence[int] = (),
+        fatal_warnings: Sequence[int] = (),
         backend: str = "auto",
     ) -> None:
         if backend not in BACKENDS:
@@ -179,6 +234,9 @@ class HydraulicLoop:
         self.touch_mean = np.zeros(len(self.touch))
         """Mean of the touch sensors over the last :meth:`advance`."""
         self._count = np.zeros(1, dtype=np.int64)
+        self._fatal = np.asarray(fatal_warnings, dtype=np.int64)
+        self._warnings = data.warning.number  # a live view of MjData
+        self._end = _end_period()
         self.backend = backend
         self._row = 0
         self._reg_bank: CylinderBank | None = None
@@ -189,6 +247,7 @@ class HydraulicLoop:
     def set_bank(self, bank: CylinderBank) -> None:
         """Drive the actuators from ``bank`` (e.g. after randomising its parameters)."""
         self.bank = bank
+        self._pressure = bank.state[S_P]
         m = self.model
         m.actuator_gaintype[self.act] = mujoco.mjtGain.mjGAIN_FIXED
         m.actuator_gainprm[self.act, 0] = 1.0
@@ -257,15 +316,19 @@ class HydraulicLoop:
         return row
 
     # ------------------------------------------------------------------ stepping
-    def advance(self, n: int, stroke: bool, ctrl_log: list[np.ndarray] | None = None) -> None:
+    def advance(self, n: int, stroke: bool, ctrl_log: list[np.ndarray] | None = None) -> bool:
         """Run ``n`` physics steps with the chain in the loop: the stroke servo on
         :attr:`target` (``stroke``) or the valves at :attr:`voltage`.  With a list
-        ``ctrl_log``, the Python driver runs and appends each step's ``ctrl`` to it."""
+        ``ctrl_log``, the Python driver runs and appends each step's ``ctrl`` to it.
+
+        Returns True when the state after it is healthy (:func:`end_period`: finite
+        ``qpos``, ``qvel`` and pressure sum, none of the ``fatal_warnings``); False also
+        for ``n ≤ 0``, where nothing is checked."""
         m, d = self.model, self.data
-        self.fsum[:] = 0.0
+        self.fsum.fill(0.0)
         self._count[0] = 0
         if n <= 0:
-            return
+            return False
         if ctrl_log is None and self.active_backend == "numba":
             cb = compiled_callback()
             _install(cb)
@@ -294,9 +357,11 @@ class HydraulicLoop:
                 if ctrl_log is not None:
                     ctrl_log.append(d.ctrl.copy())
                 step2(m, d)
-        self.fsum += d.sensordata[self.touch]
-        np.multiply(self.fsum, 1.0 / n, out=self.touch_mean)
+        return self._end(
+            self.fsum, d.sensordata, self.touch, 1.0 / n, self.touch_mean, d.qpos, d.qvel,
+            self._pressure, self._warnings, self._fatal,
+        )  # fmt: skip
 
     def health(self) -> float:
         """Sum of the load pressures (non-finite if any is)."""
-        return float(np.sum(self.bank.state[3]))
+        return float(np.sum(self.bank.state[S_P]))

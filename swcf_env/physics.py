@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 from typing import NamedTuple
 
 import mujoco
@@ -126,6 +127,16 @@ class ChassisPhysics:
         self.reflected_mass_kg = reflected_mass(self.model, probe, self._ten)
         """Mass each cylinder sees at the reset pose (``1/diag(J M⁻¹ Jᵀ)``), kg: the bank's
         reduced mechanical model."""
+        W = mujoco.mjtWarning
+        self._bad_warnings = tuple(
+            (int(w), name)
+            for w, name in (
+                (W.mjWARN_BADQACC, "bad accelerations (mjWARN_BADQACC)"),
+                (W.mjWARN_BADQVEL, "a non-finite or huge velocity (mjWARN_BADQVEL)"),
+                (W.mjWARN_BADQPOS, "a non-finite or huge position (mjWARN_BADQPOS)"),
+                (W.mjWARN_BADCTRL, "a non-finite control (mjWARN_BADCTRL)"),
+            )
+        )
         self.loop = HydraulicLoop(
             self.model,
             self.data,
@@ -136,6 +147,7 @@ class ChassisPhysics:
             gain=self.ke * self.direction,
             voltage_limit=self.voltage_limit,
             touch_adr=self._touch,
+            fatal_warnings=[w for w, _ in self._bad_warnings],
             backend=backend,
         )
         self.voltage = self.loop.voltage
@@ -150,7 +162,13 @@ class ChassisPhysics:
         self._v_com = d.subtree_com[h.frame_body_id]
         self._v_base = d.site_xpos[h.base_site_id]
         self._v_ten_len = d.ten_length[self._ten_sl] if self._ten_sl is not None else None
+        self._v_qpos, self._v_qvel = d.qpos, d.qvel
+        self._root_dof = int(h.root_dof_adr)
+        drive = _as_slice(self._drive_act)
+        self._v_drive_ctrl = d.ctrl[drive] if drive is not None else None
         self._wheel_sites = np.asarray(h.wheel_site_ids)
+        self._v_site_x = d.site_xpos[:, 0]
+        self._wheel_x_of = operator.itemgetter(*(int(i) for i in h.wheel_site_ids))
         self._base_site = int(h.base_site_id)
         m = self.model
         self._nominal = {
@@ -158,16 +176,6 @@ class ChassisPhysics:
             "mass": m.body_mass.copy(),
             "inertia": m.body_inertia.copy(),
         }
-        W = mujoco.mjtWarning
-        self._bad_warnings = tuple(
-            (int(w), name)
-            for w, name in (
-                (W.mjWARN_BADQACC, "bad accelerations (mjWARN_BADQACC)"),
-                (W.mjWARN_BADQVEL, "a non-finite or huge velocity (mjWARN_BADQVEL)"),
-                (W.mjWARN_BADQPOS, "a non-finite or huge position (mjWARN_BADQPOS)"),
-                (W.mjWARN_BADCTRL, "a non-finite control (mjWARN_BADCTRL)"),
-            )
-        )
         self._reset_cache: tuple | None = None
         self.ctrl_log: list[np.ndarray] | None = None
         """If a list, :meth:`advance` runs the Python driver and appends each step's
@@ -317,7 +325,7 @@ class ChassisPhysics:
     def x_velocity(self) -> float:
         """World-x velocity of the base origin (the frame's free joint), m/s: the course
         runs along +x, so this is the chassis' progress rate."""
-        return float(self.data.qvel[self.handles.root_dof_adr])
+        return float(self._v_qvel[self._root_dof])
 
     def roll_pitch_rates(self) -> np.ndarray:
         """Frame roll and pitch rates (body frame), rad/s."""
@@ -334,6 +342,11 @@ class ChassisPhysics:
     def wheel_positions(self) -> np.ndarray:
         """World positions of the six wheel centres (6, 3), m, wheel order."""
         return self.data.site_xpos[self._wheel_sites]
+
+    def wheel_x(self) -> tuple[float, ...]:
+        """World x of the six wheel centres (m), wheel order: ``wheel_positions()[:, 0]``
+        as floats."""
+        return self._wheel_x_of(self._v_site_x.tolist())
 
     def body_terrain_contact(self) -> bool:
         """True if the frame or a leg (anything but a tyre) touches the terrain."""
@@ -397,7 +410,7 @@ class ChassisPhysics:
 
     def leg_angles(self) -> np.ndarray:
         """θ1 L/R, θ3 L/R, θ9 L/R (rad), the paper's angles."""
-        return self.data.qpos[self._leg_qpos].copy()
+        return self._v_qpos[self._leg_qpos]  # a new array (integer indexing copies)
 
     def cylinder_forces(self) -> np.ndarray:
         """Force each cylinder applied along its line over the last step (N, + extends)."""
@@ -428,6 +441,10 @@ class ChassisPhysics:
     def base_position(self) -> np.ndarray:
         """World position of the paper's base origin (m)."""
         return self._v_base.copy()
+
+    def base_x(self) -> float:
+        """World x of the paper's base origin, m: ``base_position()[0]``."""
+        return float(self._v_base[0])
 
     def com_position(self) -> np.ndarray:
         """Whole-chassis centre of mass (m), world frame."""
@@ -467,11 +484,12 @@ class ChassisPhysics:
         ``mode="valve"``: :attr:`voltage` (V) drives the valves directly.  Raises
         :class:`PhysicsDivergedError` if the state broke off.
         """
-        d = self.data
-        d.ctrl[self._drive_act] = self.wheel_speed_cmd
-        stroke = mode == "stroke"
-        self.loop.advance(n, stroke, ctrl_log=self.ctrl_log)
-        self.check_finite()
+        if self._v_drive_ctrl is not None:
+            self._v_drive_ctrl[:] = self.wheel_speed_cmd
+        else:
+            self.data.ctrl[self._drive_act] = self.wheel_speed_cmd
+        if not self.loop.advance(n, mode == "stroke", ctrl_log=self.ctrl_log):
+            self.check_finite()  # the loop's check found something: name it (or pass)
 
     @property
     def active_backend(self) -> str:
