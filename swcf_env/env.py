@@ -274,7 +274,8 @@ class SWCFEnv(gym.Env, EzPickle):
         self._task.reset(self.dt, rise)
         self._ep = _Episode(
             ActionMap(p, c.action_mode, c.drive_mode == "action"), schedule, p.time,
-            int(np.ceil(ASSUMPTIONS.episode_duration / self.dt - 0.5)),
+            int(np.ceil(ASSUMPTIONS.episode_duration / self.dt - 0.5)), self.dt, c.frame_skip,
+            c.action_mode,
         )  # fmt: skip
         obs, _ = self._observe()
         return obs, self._info(None, {}, failure=None, clipped=0)
@@ -291,27 +292,30 @@ class SWCFEnv(gym.Env, EzPickle):
         act, clipped = check_action(action, self.action_space.shape)
         p = self.physics
         if ep.faults.faults:
-            ep.faults.start(p, ep.steps * self.dt)
+            ep.faults.start(p, ep.steps * ep.dt)
         ep.steps += 1
         com_z_before = p.com_height()
         ep.command = ep.actions.apply(act)
         failure = None
         try:
-            p.advance(self.config.frame_skip, self.config.action_mode)
+            p.advance(ep.frame_skip, ep.mode)
         except PhysicsDivergedError as exc:
             failure = f"divergence: {exc}"
             p.recover_from_divergence()
         obs, rpy = self._observe()
+        task = self._task
         if failure is None:
-            failure = self._task.failure(rpy)
-        terms = self._task.step(
-            t=p.time - ep.t0, rpy=rpy, x_velocity=p.x_velocity(),
-            com_z_before=com_z_before, dt=self.dt, valve_command=ep.command, failure=failure,
+            failure = task.failure(rpy)
+        x_velocity = p.x_velocity()
+        terms = task.step(
+            t=p.time - ep.t0, rpy=rpy, x_velocity=x_velocity,
+            com_z_before=com_z_before, dt=ep.dt, valve_command=ep.command, failure=failure,
         )  # fmt: skip
         reward = float(sum(terms.values()))
         terminated = failure is not None
         truncated = not terminated and ep.steps >= ep.horizon
-        info = self._info(rpy, terms, failure=failure, clipped=clipped, end=terminated or truncated)
+        info = self._info(rpy, terms, failure=failure, clipped=clipped,
+                          end=terminated or truncated, x_velocity=x_velocity)  # fmt: skip
         if self.render_mode == "human":
             self.render()
         return obs, reward, terminated, truncated, info
@@ -324,7 +328,7 @@ class SWCFEnv(gym.Env, EzPickle):
             obs = self._observer.add_noise(obs, self.config.obs_noise_scale, self.np_random)
         ep = self._ep
         if ep is not None and ep.faults.sensor:
-            ep.faults.corrupt(obs, ep.steps * self.dt, self.np_random)
+            ep.faults.corrupt(obs, ep.steps * ep.dt, self.np_random)
         return obs, rpy
 
     def _info(
@@ -335,23 +339,25 @@ class SWCFEnv(gym.Env, EzPickle):
         failure: str | None,
         clipped: int,
         end: bool = False,
+        x_velocity: float | None = None,
     ) -> dict[str, Any]:
         p, task = self.physics, self._task
         progress, passed = task.last_progress
+        ep = self._ep
         info: dict[str, Any] = {
             "cylinder_length_m": p.cylinder_lengths(),
             "joint_angle_rad": p.leg_angles(),
             "com_position_m": p.com_position(),
             "frame_rpy_rad": p.frame_rpy() if rpy is None else np.array(rpy),
             "wheel_normal_force_n": p.wheel_normal_forces() if rpy is not None else np.zeros(6),
-            "x_position": float(p.base_position()[0]),
-            "x_velocity": p.x_velocity(),
+            "x_position": p.base_x(),
+            "x_velocity": p.x_velocity() if x_velocity is None else x_velocity,
             "course_progress_m": progress,
             "obstacles_passed": passed,
             "is_success": bool(task.success),
             "action_clipped": clipped,
             "failure": failure,
-            "faults": self.active_faults(),
+            "faults": [] if ep is None or not ep.faults.faults else self.active_faults(),
         }
         info.update(terms)
         if end:
@@ -446,5 +452,11 @@ class _Episode:
     """Physics time at the episode's start (after the reset's settling), s."""
     horizon: int
     """Control steps in 11 s of simulated time."""
+    dt: float
+    """Control period, s."""
+    frame_skip: int
+    """Physics substeps per control step."""
+    mode: str
+    """Action mode, ``"stroke"`` or ``"valve"``."""
     steps: int = 0
     command: list[float] = dataclasses.field(default_factory=lambda: [0.0] * 6)

@@ -22,6 +22,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from swcf_env._numba import jit_all
+from swcf_env.hydraulics.bank import S_I, S_P, S_X
 
 
 def stroke_command(
@@ -101,14 +102,23 @@ def fill_observation(
     vel6: np.ndarray,
     forces: np.ndarray,
     threshold: float,
+    bank_state: np.ndarray,
+    valve_at: int,
+    spool_limit: float,
+    current_limit: float,
+    pressure_at: int,
 ) -> None:
-    """Write observation entries 0 … 36 + len(heights) − 2 for
+    """Write the observation into ``obs`` for
     :meth:`swcf_env.observation.Observer.observe` (entry 23: the base origin's velocity
     along the heading, the one definition of it).
 
     ``heights``: terrain heights (m) at the profile points, then under the base origin
     (from :meth:`swcf_env.terrain.Terrain.heights`); ``vel6``: the base origin's world
-    [angular, linear] velocity; ``forces``: wheel normal forces, N."""
+    [angular, linear] velocity; ``forces``: wheel normal forces, N; ``bank_state``: the
+    hydraulic bank's state (:attr:`~swcf_env.hydraulics.bank.CylinderBank.state`), read
+    for the valve states (spool / ``spool_limit`` (m), coil current / ``current_limit``
+    (A)) from entry ``valve_at`` and the load pressures (Pa) from entry ``pressure_at``
+    (each skipped when negative)."""
     ground = heights[heights.shape[0] - 1]
     for k in range(6):
         obs[k] = ten_len[k]
@@ -125,6 +135,14 @@ def fill_observation(
     obs[23] = vel6[3] * cos_yaw + vel6[4] * sin_yaw
     for k in range(heights.shape[0] - 1):
         obs[36 + k] = heights[k] - ground
+    n = bank_state.shape[1]
+    if valve_at >= 0:
+        for k in range(n):
+            obs[valve_at + k] = bank_state[S_X, k] / spool_limit
+            obs[valve_at + n + k] = bank_state[S_I, k] / current_limit
+    if pressure_at >= 0:
+        for k in range(n):
+            obs[pressure_at + k] = bank_state[S_P, k]
 
 
 class Kernels(NamedTuple):

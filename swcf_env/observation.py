@@ -85,12 +85,21 @@ class Observer:
         self.profile_start = float(profile_start)
         n = layout.profile.stop - layout.profile.start
         self._offs = np.arange(n, dtype=float) * float(profile_spacing)
-        self._xs, self._ys = np.empty(n + 1), np.empty(n + 1)
+        self._xs, self._ys, self._hs = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1)
         self._vel6 = np.zeros(6)
         k = fast_step.kernels()
         self._fill = fast_step.fill_observation if k is None else k.fill_observation
         self._points = fast_step.profile_points if k is None else k.profile_points
-        self._live = physics.live_arrays()
+        self._heights_into = terrain.heights_into
+        self._live = lv = physics.live_arrays()
+        self._state = None if lv is None else (
+            lv.cylinder_length, lv.cylinder_velocity, lv.qpos, lv.leg_qpos_adr, lv.qvel,
+            lv.roll_rate_dof,
+        )  # fmt: skip
+        a = physics.assumptions
+        self._valve_at = -1 if layout.valve_states is None else layout.valve_states.start
+        self._pressure_at = -1 if layout.pressures is None else layout.pressures.start
+        self._limits = (float(a.spool_limit), float(a.current_limit))
 
     def base_velocity(self) -> np.ndarray:
         """The base origin's world ``[angular, linear]`` velocity of the last
@@ -104,32 +113,24 @@ class Observer:
         rpy = p.frame_rpy_floats()
         roll, pitch, yaw = rpy
         c, sn = math.cos(yaw), math.sin(yaw)
-        xs, ys, offs = self._xs, self._ys, self._offs
+        xs, ys, hs = self._xs, self._ys, self._hs
         obs = np.zeros(self.layout.size)
         vel = p.base_velocity(self._vel6)
         lv = self._live
         if lv is not None:
             bx, by, bz = lv.base_position.tolist()
-            state = (lv.cylinder_length, lv.cylinder_velocity, lv.qpos, lv.leg_qpos_adr,
-                     lv.qvel, lv.roll_rate_dof)  # fmt: skip
+            state = self._state
             forces = lv.wheel_normal_force
         else:  # the tendons are not one block: the same function on the copying readers
             bx, by, bz = p.base_position().tolist()
             state = (p.cylinder_lengths(), p.cylinder_velocities(), p.leg_angles(), _SIX,
                      p.roll_pitch_rates(), 0)  # fmt: skip
             forces = p.wheel_normal_forces()
-        self._points(xs, ys, offs, bx, by, self.profile_start, c, sn)
+        self._points(xs, ys, self._offs, bx, by, self.profile_start, c, sn)
         # one terrain query: the profile points, then the point under the base origin
-        hs = np.asarray(self.terrain.heights(xs, ys), dtype=float)
-        self._fill(obs, hs, *state, roll, pitch, c, sn, bz, vel, forces, CONTACT_THRESHOLD_N)
-        lay = self.layout
-        if lay.valve_states is not None:
-            a, bank = p.assumptions, p.bank
-            i0 = lay.valve_states.start
-            obs[i0 : i0 + 6] = bank.spool_m / a.spool_limit
-            obs[i0 + 6 : i0 + 12] = bank.current_a / a.current_limit
-        if lay.pressures is not None:
-            obs[lay.pressures] = p.bank.pressure_pa
+        self._heights_into(xs, ys, hs)
+        self._fill(obs, hs, *state, roll, pitch, c, sn, bz, vel, forces, CONTACT_THRESHOLD_N,
+                   p.bank.state, self._valve_at, *self._limits, self._pressure_at)  # fmt: skip
         return obs, rpy
 
     @staticmethod

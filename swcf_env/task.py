@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -302,6 +303,7 @@ class CrossingTask:
         self.course_start = 0.0 if start is None else float(start)
         ends = getattr(terrain, "obstacle_ends_x", None)
         self._ends = np.sort(ends()) if callable(ends) else np.zeros(0)
+        self._goal = float(terrain.goal_x)  # a terrain's goal line is fixed
         self.recorder: EpisodeRecorder | None = None
         self.success = False
         self.last_progress: tuple[float, int] = (0.0, 0)
@@ -332,16 +334,23 @@ class CrossingTask:
 
     def touching_obstacle(self, wheels: np.ndarray | None = None) -> bool:
         """True once a wheel reaches an obstacle (on a step: its face)."""
-        w = self.physics.wheel_positions() if wheels is None else wheels
         if self._face is not None:
-            return max(w[:, 0].tolist()) + self._reach >= self._face
+            x = self.physics.wheel_x() if wheels is None else wheels[:, 0].tolist()
+            return self._touching_face(x)
+        w = self.physics.wheel_positions() if wheels is None else wheels
         return bool(self.terrain.any_touching(w, self.radius, TOUCH_TOL))
+
+    def _touching_face(self, x: Sequence[float]) -> bool:
+        """:meth:`touching_obstacle` on a step, from the wheel centres' x (m)."""
+        return max(x) + self._reach >= self._face
 
     def pairs_past(self, wheels: np.ndarray | None = None) -> int:
         """Wheel pairs (from the front) with both centres past the goal line."""
-        w = self.physics.wheel_positions() if wheels is None else wheels
-        x = w[:, 0].tolist()
-        goal = self.terrain.goal_x
+        return self._pairs_past(self.physics.wheel_x() if wheels is None else wheels[:, 0].tolist())
+
+    def _pairs_past(self, x: Sequence[float]) -> int:
+        """:meth:`pairs_past` from the wheel centres' x (m)."""
+        goal = self._goal
         n = 0
         while n < 3 and x[2 * n] >= goal and x[2 * n + 1] >= goal:
             n += 1
@@ -360,10 +369,13 @@ class CrossingTask:
     def progress(self, wheels: np.ndarray | None = None) -> tuple[float, int]:
         """``(distance of the rearmost wheel centre past the course start, m (≥ 0),
         course elements whose far end it has passed)``."""
-        w = self.physics.wheel_positions() if wheels is None else wheels
-        x = min(w[:, 0].tolist())
-        passed = int(np.searchsorted(self._ends, x)) if self._ends.size else 0
-        return max(0.0, x - self.course_start), passed
+        return self._progress(self.physics.wheel_x() if wheels is None else wheels[:, 0].tolist())
+
+    def _progress(self, x: Sequence[float]) -> tuple[float, int]:
+        """:meth:`progress` from the wheel centres' x (m)."""
+        rear = min(x)
+        passed = int(np.searchsorted(self._ends, rear)) if self._ends.size else 0
+        return max(0.0, rear - self.course_start), passed
 
     def step(
         self,
@@ -381,10 +393,14 @@ class CrossingTask:
         divergence."""
         p = self.physics
         com_z = p.com_height()
-        w = p.wheel_positions()
-        success = failure is None and self.is_success(rpy, w)
-        newly = success and not self.success
-        self.success = self.success or success
+        x = p.wheel_x()
+        pairs = self._pairs_past(x)
+        if self.success:
+            newly = False  # success is paid once: it need not be tested again
+        else:
+            # success needs every wheel centre past the goal line: all three pairs past it
+            newly = failure is None and pairs == 3 and self.is_success(rpy)
+            self.success = newly
         terms = reward_terms(
             self.weights,
             x_velocity=x_velocity,
@@ -398,8 +414,10 @@ class CrossingTask:
         )
         rec = self.recorder
         # the recorder only reads the contact flag until the first contact
-        touching = rec.first_contact_time is None and self.touching_obstacle(w)
+        touching = rec.first_contact_time is None and (
+            self._touching_face(x) if self._face is not None else self.touching_obstacle()
+        )
         rec.record(t, com_z, rpy[0], rpy[1], p.wheel_normal_forces(), touching, self.success,
-                   self.pairs_past(w))  # fmt: skip
-        self.last_progress = self.progress(w)
+                   pairs)  # fmt: skip
+        self.last_progress = self._progress(x)
         return terms

@@ -103,6 +103,11 @@ class Terrain(ABC):
     def heights(self, x: ArrayLike, y: ArrayLike) -> FloatArray:
         """Terrain surface height (m, world z) at world points ``(x, y)`` (m), vectorised."""
 
+    def heights_into(self, x: FloatArray, y: FloatArray, out: FloatArray) -> None:
+        """:meth:`heights` (m) at 1-D float64 world points ``x``, ``y`` (m), written into
+        ``out``: for per-step callers with preallocated buffers."""
+        out[:] = self.heights(x, y)
+
     def height_at(self, x: float, y: float) -> float:
         """Terrain surface height (m) at the world point ``(x, y)`` (m)."""
         return float(self.heights(x, y))
@@ -299,6 +304,15 @@ class StepTerrain(Terrain):
             & (np.abs(ya) <= 0.5 * self.width)
         )
         return np.where(on, self.obstacle_height, 0.0)
+
+    def heights_into(self, x: FloatArray, y: FloatArray, out: FloatArray) -> None:
+        """:meth:`heights` (m) at 1-D float64 world points ``x``, ``y`` (m), into ``out``."""
+        k = _step_kernel()
+        if k is None:
+            out[:] = self.heights(x, y)
+            return
+        lo = self.face_x
+        k(x, y, lo, lo + self.top_length, 0.5 * self.width, self.obstacle_height, out)
 
 
 @dataclass(frozen=True)
