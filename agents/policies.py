@@ -123,6 +123,9 @@ class CrossingSequence:
         self._gamma = kin.middle_arm_included_angle()
         self._x9 = -g.L1
         self._cache: dict[tuple[str, float], tuple[np.ndarray, np.ndarray]] = {}
+        self._profile, self._legs = layout.profile, layout.leg_angles
+        self._pitch = layout.roll_pitch.start + 1
+        self._px = tuple(float(x) for x in layout.profile_x)
         self.reset()
 
     def reset(self) -> None:
@@ -130,6 +133,10 @@ class CrossingSequence:
         self.stage = 0
         self.height = self.known_height
         self.reference_lengths: np.ndarray | None = None
+        self._ref: list[float] = []  # reference_lengths as floats
+        self._ref_angles: np.ndarray | None = None  # their angles (rad)
+        self._goal_key: tuple[int, float] | None = None
+        self._goal_now: tuple[np.ndarray, np.ndarray, list[float]] | None = None
 
     @property
     def stage_name(self) -> str:
@@ -139,19 +146,19 @@ class CrossingSequence:
     # ------------------------------------------------------------------ perception
     def _edge(self, obs: np.ndarray) -> tuple[float, float] | None:
         """(edge x from the base origin along the heading (m), step height (m)) or None."""
-        prof = obs[self.layout.profile]
+        prof = obs[self._profile]
         rise = prof[1:] - prof[:-1]
         k = int(rise.argmax())
-        if rise[k] < self.cfg.edge_threshold_m:
+        top = rise.item(k)
+        if top < self.cfg.edge_threshold_m:
             return None
-        x_edge = 0.5 * (self.profile_x[k] + self.profile_x[k + 1])
-        return float(x_edge), float(rise[k])
+        return 0.5 * (self._px[k] + self._px[k + 1]), top
 
-    def _wheel_x(self, obs: np.ndarray) -> np.ndarray:
+    def _wheel_x(self, obs: np.ndarray) -> tuple[float, float, float]:
         """Horizontal offset (m) of each wheel pair's centre from the base origin: the
         closed forms of :func:`swcf_env.kinematics.wheel_centers` (eqs. 5, 9 and the
         middle arm), averaged left/right and turned by the observed pitch."""
-        a = obs[self.layout.leg_angles]
+        a = obs[self._legs].tolist()
         t1, t3, t9 = 0.5 * (a[0] + a[1]), 0.5 * (a[2] + a[3]), 0.5 * (a[4] + a[5])
         c1, s1 = math.cos(t1), math.sin(t1)
         psi = t1 - t3
@@ -165,9 +172,10 @@ class CrossingSequence:
             -self._a1 * s1 + self._am * math.sin(phi),
         )
         rear = (self._x9 + GEOMETRY.a5 * math.cos(t9), -GEOMETRY.a5 * math.sin(t9))
-        pitch = float(obs[self.layout.roll_pitch][1])
+        pitch = obs.item(self._pitch)
         cp, sp = math.cos(pitch), math.sin(pitch)
-        return np.array([x * cp + y * sp for x, y in (front, middle, rear)])
+        xf, xm, xr = (x * cp + y * sp for x, y in (front, middle, rear))
+        return xf, xm, xr
 
     # ------------------------------------------------------------------ targets
     def _goal(self, stage: str, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -204,14 +212,29 @@ class CrossingSequence:
     def reference(self, obs: np.ndarray, dt: float) -> np.ndarray:
         """Advance the stage machine; return reference angles (rad) that move towards the
         stage targets with every cylinder at ≤ ``cylinder_speed_m_s``."""
-        goal = self._advance(obs)[1]
+        goal = self._advance_floats(obs)[2]
         ref = self.reference_lengths
         if ref is None:
             ref = self.reference_lengths = self.cylinders.to_lengths(self.travel)
+            self._ref = ref.tolist()
+        if self._ref_angles is not None and self._ref == goal:  # at the goal: no move
+            return self._ref_angles.copy()
         step = self.cfg.cylinder_speed_m_s * dt
-        move = goal - ref
-        ref += move.clip(-step, step, out=move)
-        return self.cylinders.to_angles(ref)
+        # ref += clip(goal − ref, −step, step), per cylinder in floats (np.clip's rule)
+        lo, moved, new = -step, False, []
+        for g, r in zip(goal, self._ref, strict=True):
+            m = g - r
+            if m == m:
+                m = m if m > lo else lo
+                m = m if m < step else step
+            x = r + m
+            moved = moved or x != r
+            new.append(x)
+        if moved or self._ref_angles is None:
+            self._ref = new
+            ref[:] = new
+            self._ref_angles = self.cylinders.to_angles(ref)
+        return self._ref_angles.copy()
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Advance the stage machine on ``obs``; return the six target angles (rad)."""
@@ -219,25 +242,43 @@ class CrossingSequence:
 
     def _advance(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Advance the stage machine on ``obs``; return the stage's (angles, lengths)."""
+        angles, lengths, _ = self._advance_floats(obs)
+        return angles, lengths
+
+    def _advance_floats(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[float]]:
+        """:meth:`_advance`, with the lengths also as floats."""
         edge = self._edge(obs)
+        s = self.stage
         if edge is not None:
             x_edge, rise = edge
             if self.height is None:
                 self.height = rise
-            xf, xm, xr = self._wheel_x(obs)
-            r, lead, past = self.radius, self.cfg.lead_m, self.cfg.past_m
-            transitions = {
-                0: x_edge - xf < r + lead,
-                1: xf - x_edge > past,
-                2: x_edge - xm < r + lead,
-                3: xm - x_edge > past,
-                4: x_edge - xr < r + self.cfg.rear_lead_m,
-                5: xr - x_edge > past,
-            }
-            while self.stage in transitions and transitions[self.stage]:
-                self.stage += 1
+            if s < 6:
+                xf, xm, xr = self._wheel_x(obs)
+                r, lead, past = self.radius, self.cfg.lead_m, self.cfg.past_m
+                while s < 6:  # stage s ends when its wheel pair reaches its mark
+                    if s == 0:
+                        go = x_edge - xf < r + lead
+                    elif s == 1:
+                        go = xf - x_edge > past
+                    elif s == 2:
+                        go = x_edge - xm < r + lead
+                    elif s == 3:
+                        go = xm - x_edge > past
+                    elif s == 4:
+                        go = x_edge - xr < r + self.cfg.rear_lead_m
+                    else:
+                        go = xr - x_edge > past
+                    if not go:
+                        break
+                    s += 1
+                self.stage = s
         h = self.height if self.height is not None else 0.0
-        return self._goal(self.stage_name, h)
+        key = (s, h)
+        if key != self._goal_key or self._goal_now is None:
+            angles, lengths = self._goal(STAGES[s], h)
+            self._goal_key, self._goal_now = key, (angles, lengths, lengths.tolist())
+        return self._goal_now
 
 
 class _ReferencePolicy:

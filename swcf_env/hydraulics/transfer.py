@@ -26,10 +26,12 @@ import math
 import warnings
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import control
 import numpy as np
 
+from swcf_env._numba import jit_all
 from swcf_env.params import ASSUMPTIONS, HYDRAULICS, Assumptions, HydraulicParams, check_mechanism
 
 __all__ = [
@@ -196,6 +198,43 @@ class PIDConvention:
         return 1.0 if self.error_unit == "rad" else 180.0 / math.pi
 
 
+def pid_law(
+    error: np.ndarray, state: np.ndarray, gains: np.ndarray, period_s: float, out: np.ndarray
+) -> None:
+    """One sample of :class:`DiscretePID`'s law per channel ``k``, in place: ``error[k]``
+    (rad) → ``out[k]`` (V); ``state`` rows integral, filtered derivative, previous error;
+    ``gains`` rows Kp, Ki, Kd, T_f, scale, voltage limit (the numpy expressions' floating-
+    point operations, in their order; compiled with numba when it is installed)."""
+    ts = period_s
+    for k in range(error.shape[0]):
+        e = error[k]
+        tf_ = gains[3, k]
+        d = (tf_ * state[1, k] + gains[2, k] * (e - state[2, k])) / (tf_ + ts)
+        state[1, k] = d
+        state[2, k] = e
+        i = state[0, k] + ts * e
+        u = gains[4, k] * (gains[0, k] * e + gains[1, k] * i + d)
+        v = gains[5, k]
+        if not abs(u) >= v:  # conditional integration: not on a saturated sample
+            state[0, k] = i
+        if u == u:  # np.clip(u, -v, v); NaN stays NaN
+            u = u if u > -v else -v
+            u = u if u < v else v
+        out[k] = u
+
+
+_PID_LAW: Any = None
+
+
+def _pid_law() -> Any:
+    """:func:`pid_law` compiled by numba (once per process), or the function itself."""
+    global _PID_LAW
+    if _PID_LAW is None:
+        compiled = jit_all(pid_law)
+        _PID_LAW = compiled[0] if compiled is not None else pid_law
+    return _PID_LAW
+
+
 class DiscretePID:
     """The digital PID law of :class:`PIDConvention`, one implementation for the policy and
     the analysis, vectorised over channels.
@@ -205,7 +244,8 @@ class DiscretePID:
     + Ts·e_k`` (rectangle rule), ``u_k = c·(Kp·e_k + Ki·I_k) + c·D_k`` with ``c`` the
     convention's ``ke·error_scale``; saturated to ±``voltage_limit`` (V), and the integral
     is not advanced on a saturated sample (conditional integration).  Unsaturated and from
-    rest it is :meth:`transfer_function` exactly (tests/test_hydraulics_tf.py).
+    rest it is :meth:`transfer_function` exactly (tests/test_hydraulics_tf.py).  The
+    sample itself is :func:`pid_law`.
     """
 
     def __init__(self, conventions: list[PIDConvention], period_s: float) -> None:
@@ -213,35 +253,37 @@ class DiscretePID:
             raise ValueError(f"period_s must be a positive finite time in s, got {period_s!r}")
         self.conventions = list(conventions)
         self.period_s = float(period_s)
-        self.kp = np.array([c.kp for c in conventions])
-        self.ki = np.array([c.ki for c in conventions])
-        self.kd = np.array([c.kd for c in conventions])
-        self.tf = np.array([c.derivative_time_constant for c in conventions])
-        self.scale = np.array([c.ke * c.error_scale for c in conventions])
-        self.vlim = np.array([c.voltage_limit for c in conventions])
+        self._gains = np.array(
+            [
+                [c.kp for c in conventions],
+                [c.ki for c in conventions],
+                [c.kd for c in conventions],
+                [c.derivative_time_constant for c in conventions],
+                [c.ke * c.error_scale for c in conventions],
+                [c.voltage_limit for c in conventions],
+            ],
+            dtype=float,
+        )
+        self.kp, self.ki, self.kd, self.tf, self.scale, self.vlim = self._gains
+        self._state = np.zeros((3, len(self.conventions)))
+        self.integral, self.derivative, self.prev_error = self._state
+        """Integral (rad·s), filtered derivative term (V) and previous error (rad) per
+        channel (views of one state array, changed in place)."""
+        self._law = _pid_law()
         self.reset()
 
     def reset(self, error_rad: np.ndarray | None = None) -> None:
         """Zero integral and derivative; the previous error is ``error_rad`` (rad; default
         0 — the transfer function's rest state; pass the first error for a bumpless start)."""
-        n = len(self.kp)
-        self.integral = np.zeros(n)
-        self.derivative = np.zeros(n)
-        self.prev_error = np.zeros(n) if error_rad is None else np.array(error_rad, dtype=float)
+        self._state[:2] = 0.0
+        self.prev_error[:] = 0.0 if error_rad is None else np.asarray(error_rad, dtype=float)
 
     def step(self, error_rad: np.ndarray) -> np.ndarray:
-        """One sample: error (rad) → valve voltage (V, saturated)."""
+        """One sample: error (rad) → valve voltage (V, saturated), a new array."""
         e = np.asarray(error_rad, dtype=float)
-        ts = self.period_s
-        self.derivative = (self.tf * self.derivative + self.kd * (e - self.prev_error)) / (
-            self.tf + ts
-        )
-        self.prev_error = e
-        integral = self.integral + ts * e
-        u = self.scale * (self.kp * e + self.ki * integral + self.derivative)
-        saturated = np.abs(u) >= self.vlim
-        self.integral = np.where(saturated, self.integral, integral)
-        return np.clip(u, -self.vlim, self.vlim)
+        out = np.empty(e.shape[0])
+        self._law(e, self._state, self._gains, self.period_s, out)
+        return out
 
     def transfer_function(self, channel: int) -> control.TransferFunction:
         """The unsaturated law of ``channel`` as a discrete TF (V per rad, dt = period)."""
