@@ -21,8 +21,10 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from swcf_env._numba import jit_all
+from swcf_env._numba import jit_all, jit_composed
 from swcf_env.hydraulics.bank import S_I, S_P, S_X
+from swcf_env.physics import rpy_from_rotation
+from swcf_env.terrain import step_heights
 
 
 def stroke_command(
@@ -145,24 +147,74 @@ def fill_observation(
             obs[pressure_at + k] = bank_state[S_P, k]
 
 
+def observe_on_step(
+    obs: np.ndarray,
+    xs: np.ndarray,
+    ys: np.ndarray,
+    heights: np.ndarray,
+    offsets: np.ndarray,
+    start: float,
+    frame_xmat: np.ndarray,
+    base: np.ndarray,
+    step: np.ndarray,
+    ten_len: np.ndarray,
+    ten_vel: np.ndarray,
+    qpos: np.ndarray,
+    leg_qpos: np.ndarray,
+    qvel: np.ndarray,
+    rate_dof: int,
+    vel6: np.ndarray,
+    forces: np.ndarray,
+    threshold: float,
+    bank_state: np.ndarray,
+    valve_at: int,
+    spool_limit: float,
+    current_limit: float,
+    pressure_at: int,
+    rpy: np.ndarray,
+) -> None:
+    """The observation on the step terrain in one call: the frame's (roll, pitch, yaw)
+    (rad, :func:`~swcf_env.physics.rpy_from_rotation` of ``frame_xmat``) into ``rpy``,
+    :func:`profile_points` from the base origin ``base`` (m) into ``xs``/``ys``, the
+    terrain heights there (:func:`~swcf_env.terrain.step_heights` with ``step``, the
+    step's :meth:`~swcf_env.terrain.StepTerrain.step_parameters`) into ``heights``, and
+    :func:`fill_observation` into ``obs``."""
+    roll, pitch, yaw = rpy_from_rotation(frame_xmat)
+    c, sn = math.cos(yaw), math.sin(yaw)
+    profile_points(xs, ys, offsets, base[0], base[1], start, c, sn)
+    step_heights(xs, ys, step[0], step[1], step[2], step[3], heights)
+    fill_observation(
+        obs, heights, ten_len, ten_vel, qpos, leg_qpos, qvel, rate_dof, roll, pitch, c, sn,
+        base[2], vel6, forces, threshold, bank_state, valve_at, spool_limit, current_limit,
+        pressure_at,
+    )  # fmt: skip
+    rpy[0] = roll
+    rpy[1] = pitch
+    rpy[2] = yaw
+
+
 class Kernels(NamedTuple):
     """The compiled helpers (numba dispatchers with this module's signatures)."""
 
     stroke_command: Any
     profile_points: Any
     fill_observation: Any
+    observe_on_step: Any
 
 
 _KERNELS: Kernels | None | bool = None
 
 
 def kernels() -> Kernels | None:
-    """The numba-compiled :func:`stroke_command`, :func:`profile_points` and
-    :func:`fill_observation`, or
-    ``None`` without numba or with ``SWCF_NUMBA=0`` (compiled once per process, cached on
-    disk by numba)."""
+    """The numba-compiled :func:`stroke_command`, :func:`profile_points`,
+    :func:`fill_observation` and :func:`observe_on_step`, or ``None`` without numba or
+    with ``SWCF_NUMBA=0`` (compiled once per process, cached on disk by numba)."""
     global _KERNELS
     if _KERNELS is None:
         compiled = jit_all(stroke_command, profile_points, fill_observation)
-        _KERNELS = Kernels(*compiled) if compiled is not None else False
+        fused = jit_composed(
+            observe_on_step, rpy_from_rotation, profile_points, step_heights, fill_observation
+        )
+        ok = compiled is not None and fused is not None
+        _KERNELS = Kernels(*compiled, fused) if ok else False
     return _KERNELS or None

@@ -2,10 +2,12 @@
 (:class:`Observer`) from the physics' public read API and the terrain's heights.
 
 The table of entries is in :mod:`swcf_env.env`'s docstring. Terrain heights come from
-:meth:`swcf_env.terrain.Terrain.heights` only. The entries are written by one function,
-:func:`swcf_env.fast_step.fill_observation` (with the profile points of
+the terrain's own rule (:meth:`swcf_env.terrain.Terrain.heights`). The entries are written
+by one function, :func:`swcf_env.fast_step.fill_observation` (with the profile points of
 :func:`swcf_env.fast_step.profile_points`), behind :meth:`Observer.observe`: compiled with
-numba, the same function as Python without it. SI units.
+numba, the same function as Python without it; on the step terrain, compiled, one call
+(:func:`swcf_env.fast_step.observe_on_step`) runs the frame angles, the profile points,
+:func:`swcf_env.terrain.step_heights` and the fill. SI units.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 
 from swcf_env import fast_step
 from swcf_env.physics import ChassisPhysics
-from swcf_env.terrain import Terrain
+from swcf_env.terrain import StepTerrain, Terrain
 
 CONTACT_THRESHOLD_N = 1.0
 """A wheel counts as touching (observation flag) when its normal force exceeds this, N."""
@@ -100,6 +102,15 @@ class Observer:
         self._valve_at = -1 if layout.valve_states is None else layout.valve_states.start
         self._pressure_at = -1 if layout.pressures is None else layout.pressures.start
         self._limits = (float(a.spool_limit), float(a.current_limit))
+        # the step terrain, compiled: the whole observation in one call
+        self._on_step = None
+        if k is not None and lv is not None and isinstance(terrain, StepTerrain):
+            self._on_step = k.observe_on_step
+            self._rpy = np.zeros(3)
+            self._step_args = (
+                self._xs, self._ys, self._hs, self._offs, self.profile_start, lv.frame_xmat,
+                lv.base_position, np.array(terrain.step_parameters()), *self._state,
+            )  # fmt: skip
 
     def base_velocity(self) -> np.ndarray:
         """The base origin's world ``[angular, linear]`` velocity of the last
@@ -110,6 +121,14 @@ class Observer:
         """``(observation without noise or sensor faults, frame (roll, pitch, yaw), rad)``
         of the current state."""
         p = self.physics
+        if self._on_step is not None:
+            obs = np.zeros(self.layout.size)
+            self._on_step(
+                obs, *self._step_args, p.base_velocity(self._vel6), self._live.wheel_normal_force,
+                CONTACT_THRESHOLD_N, p.bank.state, self._valve_at, *self._limits,
+                self._pressure_at, self._rpy,
+            )  # fmt: skip
+            return obs, tuple(self._rpy.tolist())
         rpy = p.frame_rpy_floats()
         roll, pitch, yaw = rpy
         c, sn = math.cos(yaw), math.sin(yaw)

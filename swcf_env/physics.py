@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import operator
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import mujoco
@@ -432,11 +433,7 @@ class ChassisPhysics:
 
     def frame_rpy_floats(self) -> tuple[float, float, float]:
         """:meth:`frame_rpy` as three floats (roll, pitch, yaw), rad."""
-        r = self._v_frame_xmat.tolist()  # the 3 × 3 rotation, row-major
-        roll = math.atan2(r[7], r[8])
-        pitch = math.asin(max(-1.0, min(1.0, -r[6])))
-        yaw = math.atan2(r[3], r[0])
-        return roll, pitch, yaw
+        return rpy_from_rotation(self._v_frame_xmat.tolist())
 
     def base_position(self) -> np.ndarray:
         """World position of the paper's base origin (m)."""
@@ -495,6 +492,15 @@ class ChassisPhysics:
     def active_backend(self) -> str:
         """The driver :meth:`advance` runs: ``"numba"`` or ``"python"``."""
         return self.loop.active_backend
+
+
+def rpy_from_rotation(r: Sequence[float]) -> tuple[float, float, float]:
+    """Roll, pitch, yaw (rad; ZYX convention, MuJoCo axes) of a 3 × 3 rotation matrix
+    given row-major (nine entries)."""
+    roll = math.atan2(r[7], r[8])
+    pitch = math.asin(max(-1.0, min(1.0, -r[6])))
+    yaw = math.atan2(r[3], r[0])
+    return roll, pitch, yaw
 
 
 def check_timestep(timestep: float | None) -> float | None:

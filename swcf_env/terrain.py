@@ -311,8 +311,13 @@ class StepTerrain(Terrain):
         if k is None:
             out[:] = self.heights(x, y)
             return
+        k(x, y, *self.step_parameters(), out)
+
+    def step_parameters(self) -> tuple[float, float, float, float]:
+        """``(face x, far end x, half width, height)`` (m): the step as :func:`step_heights`
+        takes it."""
         lo = self.face_x
-        k(x, y, lo, lo + self.top_length, 0.5 * self.width, self.obstacle_height, out)
+        return lo, lo + self.top_length, 0.5 * self.width, self.obstacle_height
 
 
 @dataclass(frozen=True)
@@ -776,15 +781,16 @@ def _forest_kernel() -> object:
     return _compiled(_forest_heights)
 
 
-def _step_heights(
+def step_heights(
     x: FloatArray, y: FloatArray, lo: float, hi: float, half: float, h: float, out: FloatArray
 ) -> None:
     """:meth:`StepTerrain.heights` per point: ``h`` where ``lo ≤ x ≤ hi`` and ``|y| ≤ half``,
-    else 0 (m), into ``out``."""
+    else 0 (m), into ``out`` (:meth:`StepTerrain.step_parameters` gives ``lo, hi, half,
+    h``)."""
     for k in range(x.shape[0]):
         out[k] = h if (x[k] >= lo and x[k] <= hi and abs(y[k]) <= half) else 0.0
 
 
 def _step_kernel() -> object:
-    """The compiled :func:`_step_heights`, or ``None``."""
-    return _compiled(_step_heights)
+    """The compiled :func:`step_heights`, or ``None``."""
+    return _compiled(step_heights)
