@@ -64,40 +64,50 @@ def _control_body(
 
 
 def end_period(
+    n: int,
     fsum: np.ndarray,
     sensordata: np.ndarray,
     touch: np.ndarray,
-    inv_n: float,
     touch_mean: np.ndarray,
     qpos: np.ndarray,
     qvel: np.ndarray,
     pressure: np.ndarray,
     warning_counts: np.ndarray,
     fatal: np.ndarray,
-) -> bool:
-    """End of a control period of ``1 / inv_n`` steps: add the touch sensors of the last
-    step to ``fsum``, write their mean into ``touch_mean``; True when every ``qpos`` and
+    count: np.ndarray,
+    armed: np.ndarray,
+) -> int:
+    """End of a control period of ``n`` steps: disarm the callback (``armed[0] = 0``); if
+    the control body ran ``count[0] ≠ n`` times, return 2 (nothing else done).  Else add the
+    touch sensors of the last step to ``fsum``, write their mean into ``touch_mean``, zero
+    ``fsum`` and ``count`` for the next period, and return 0 when every ``qpos`` and
     ``qvel`` entry is finite, the load pressures (Pa) have a finite sum and MuJoCo counted
-    none of the ``fatal`` warnings (``warning_counts``: ``MjData.warning.number``)."""
+    none of the ``fatal`` warnings (``warning_counts``: ``MjData.warning.number``), else 1."""
+    armed[0] = 0
+    if count[0] != n:
+        return 2
+    count[0] = 0
+    inv_n = 1.0 / n
     for j in range(touch.shape[0]):
         fsum[j] += sensordata[touch[j]]
         touch_mean[j] = fsum[j] * inv_n
+        fsum[j] = 0.0
     for k in range(qpos.shape[0]):
         if not math.isfinite(qpos[k]):
-            return False
+            return 1
     for k in range(qvel.shape[0]):
         if not math.isfinite(qvel[k]):
-            return False
+            return 1
     total = 0.0
     for k in range(pressure.shape[0]):
         total += pressure[k]
     if not math.isfinite(total):
-        return False
-    healthy = True
+        return 1
+    status = 0
     for k in range(fatal.shape[0]):
         if warning_counts[fatal[k]] > 0:
-            healthy = False
-    return healthy
+            status = 1
+    return status
 
 
 _END_PERIOD: Any = None
@@ -234,20 +244,23 @@ class HydraulicLoop:
         self.touch_mean = np.zeros(len(self.touch))
         """Mean of the touch sensors over the last :meth:`advance`."""
         self._count = np.zeros(1, dtype=np.int64)
+        """Calls of the control body in the running period (0 between periods)."""
         self._fatal = np.asarray(fatal_warnings, dtype=np.int64)
-        self._warnings = data.warning.number  # a live view of MjData
         self._end = _end_period()
         self.backend = backend
         self._row = 0
+        self._reg: memoryview | None = None
+        self._reg_key: tuple[int, int] = (0, 0)
         self._reg_bank: CylinderBank | None = None
         self._finalizer: Any = None
+        self._armed = np.zeros(1, dtype=np.int64)  # the registry's flag once registered
         self.set_bank(bank)
 
     # ------------------------------------------------------------------ wiring
     def set_bank(self, bank: CylinderBank) -> None:
         """Drive the actuators from ``bank`` (e.g. after randomising its parameters)."""
         self.bank = bank
-        self._pressure = bank.state[S_P]
+        self._end_args()
         m = self.model
         m.actuator_gaintype[self.act] = mujoco.mjtGain.mjGAIN_FIXED
         m.actuator_gainprm[self.act, 0] = 1.0
@@ -261,22 +274,39 @@ class HydraulicLoop:
         m.actuator_biasprm[self.act, :] = 0.0
         m.actuator_biasprm[self.act, 2] = self.bank.beta_n_s_m
 
+    def _end_args(self) -> None:
+        """The arguments of :func:`end_period` after ``n`` (views; remade when the bank or
+        the registry row changes)."""
+        d = self.data
+        self._end_with = (
+            self.fsum, d.sensordata, self.touch, self.touch_mean, d.qpos, d.qvel,
+            self.bank.state[S_P], d.warning.number, self._fatal, self._count, self._armed,
+        )  # fmt: skip
+
     @property
     def active_backend(self) -> str:
         """The driver :meth:`advance` runs: ``"numba"`` or ``"python"``."""
-        if self.backend in ("auto", "numba") and compiled_callback() is not None:
-            return "numba"
-        if self.backend == "numba":
-            raise RuntimeError("backend='numba' needs numba (pip install numba)")
-        return "python"
+        return "python" if self._callback() is None else "numba"
 
-    def _register(self) -> int:
-        """This loop's registry row (made on first use and after a copy of the data)."""
+    def _callback(self) -> Any:
+        """The compiled callback this loop runs (``backend`` ``"auto"`` with numba, or
+        ``"numba"``), else ``None``; raises for ``"numba"`` without numba."""
+        if self.backend == "python":
+            return None
+        cb = compiled_callback()
+        if cb is None and self.backend == "numba":
+            raise RuntimeError("backend='numba' needs numba (pip install numba)")
+        return cb
+
+    def _register(self) -> memoryview:
+        """This loop's registry row as a memoryview (made on first use and after a copy of
+        the loop or a new bank)."""
         d = self.data
-        addr = int(d._address)
         bank = self.bank
-        if self._row and _REGISTRY[self._row, R_D] == addr and self._reg_bank is bank:
-            return self._row
+        reg = self._reg
+        if reg is not None and self._reg_bank is bank and self._reg_key == (id(d), reg[R_D]):
+            return reg
+        addr = int(d._address)
         if self._row:
             row = self._row
         else:
@@ -313,7 +343,17 @@ class HydraulicLoop:
             self._finalizer = weakref.finalize(self, _release_row, row)
         self._row = row
         self._reg_bank = bank
-        return row
+        self._reg = reg = memoryview(_REGISTRY[row])
+        self._reg_key = (id(d), addr)
+        self._armed = _REGISTRY[row, R_ARMED : R_ARMED + 1]
+        self._end_args()
+        return reg
+
+    def _clear_period(self) -> None:
+        """Disarm and zero the period's sums (after a period that did not end normally)."""
+        self._armed[0] = 0
+        self.fsum.fill(0.0)
+        self._count[0] = 0
 
     # ------------------------------------------------------------------ stepping
     def advance(self, n: int, stroke: bool, ctrl_log: list[np.ndarray] | None = None) -> bool:
@@ -325,25 +365,19 @@ class HydraulicLoop:
         ``qpos``, ``qvel`` and pressure sum, none of the ``fatal_warnings``); False also
         for ``n ≤ 0``, where nothing is checked."""
         m, d = self.model, self.data
-        self.fsum.fill(0.0)
-        self._count[0] = 0
         if n <= 0:
             return False
-        if ctrl_log is None and self.active_backend == "numba":
-            cb = compiled_callback()
+        cb = None if ctrl_log is not None else self._callback()
+        if cb is not None:
             _install(cb)
-            row = self._register()
-            _REGISTRY[row, R_STROKE] = int(stroke)
-            _REGISTRY[row, R_ARMED] = 1
+            reg = self._register()
+            reg[R_STROKE] = 1 if stroke else 0
+            reg[R_ARMED] = 1
             try:
                 mujoco.mj_step(m, d, nstep=n)
-            finally:
-                _REGISTRY[row, R_ARMED] = 0
-            if self._count[0] != n:
-                raise RuntimeError(
-                    f"the hydraulic control callback ran {int(self._count[0])} of {n} steps "
-                    "(was mjcb_control replaced?)"
-                )
+            except BaseException:
+                self._clear_period()
+                raise
         else:
             args = (
                 stroke, d.qpos, self.leg, self.target, self.gain, self.ctl, self.voltage,
@@ -351,16 +385,25 @@ class HydraulicLoop:
                 self.bank.per, self.bank.sc, d.sensordata, self.touch, self.fsum, self._count,
             )  # fmt: skip
             step1, step2, body = mujoco.mj_step1, mujoco.mj_step2, _control_body
-            for _ in range(n):
-                step1(m, d)
-                body(*args)
-                if ctrl_log is not None:
-                    ctrl_log.append(d.ctrl.copy())
-                step2(m, d)
-        return self._end(
-            self.fsum, d.sensordata, self.touch, 1.0 / n, self.touch_mean, d.qpos, d.qvel,
-            self._pressure, self._warnings, self._fatal,
-        )  # fmt: skip
+            try:
+                for _ in range(n):
+                    step1(m, d)
+                    body(*args)
+                    if ctrl_log is not None:
+                        ctrl_log.append(d.ctrl.copy())
+                    step2(m, d)
+            except BaseException:
+                self._clear_period()
+                raise
+        status = self._end(n, *self._end_with)
+        if status == 2:
+            ran = int(self._count[0])
+            self._clear_period()
+            raise RuntimeError(
+                f"the hydraulic control callback ran {ran} of {n} steps "
+                "(was mjcb_control replaced?)"
+            )
+        return status == 0
 
     def health(self) -> float:
         """Sum of the load pressures (non-finite if any is)."""
