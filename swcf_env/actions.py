@@ -92,21 +92,23 @@ class ActionMap:
             pq2, twopq, sign, offset = p.cylinders.cosine_law_terms()
             self._cmd = np.zeros(6)
             self._fk = k.stroke_command
+            rows = (mid, p.stroke_max - mid, mid - p.stroke_min, p.stroke_min, p.stroke_max,
+                    pq2, twopq, sign, offset, p.ke, p.direction)  # fmt: skip
+            consts = np.array(rows)  # rows as fast_step.STROKE_ROWS
             self._fk_args = (
-                mid.copy(), p.stroke_max - mid, mid - p.stroke_min, p.stroke_min, p.stroke_max,
-                pq2, twopq, sign, offset, p.data.qpos, np.asarray(self._leg, dtype=np.intp),
-                p.ke, p.direction, float(p.voltage_limit), p.target_angle, self._cmd,
+                consts, p.data.qpos, np.asarray(self._leg, dtype=np.intp),
+                float(p.voltage_limit), p.target_angle, self._cmd,
             )  # fmt: skip
 
     def apply(self, act: np.ndarray) -> list[float]:
         """Send ``act`` (checked, float64) to the physics; return the six normalised valve
         commands (stroke mode: the servo's ``clip((θ* − θ)·K_e·s / U_max, −1, 1)``)."""
         p = self.physics
-        a = act.tolist()[:6]
         if self._fk is not None:
             self._fk(act, *self._fk_args)  # the expressions below, compiled
             cmd = self._cmd.tolist()
         elif self.action_mode == "stroke":
+            a = act.tolist()[:6]
             # target = where(a >= 0, mid + a (hi − mid), mid + a (mid − lo))
             target = [
                 m + x * up if x >= 0 else m + x * down
@@ -122,8 +124,8 @@ class ActionMap:
                 e = (t - q[j]) * ke * s / self._vlim
                 cmd.append(1.0 if e > 1.0 else (-1.0 if e < -1.0 else e))
         else:
-            p.voltage[:] = act[:6] * p.voltage_limit
-            cmd = a
+            np.multiply(act[:6] if self.drive else act, self._vlim, out=p.voltage)
+            cmd = act.tolist()[:6]
         if self.drive:
             speed = 2.0 * p.assumptions.wheel_speed * np.array([act[6], act[7]])
             p.wheel_speed_cmd[:] = np.tile(speed, 3)  # L, R per wheel pair

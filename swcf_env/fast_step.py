@@ -26,40 +26,34 @@ from swcf_env.hydraulics.bank import S_I, S_P, S_X
 from swcf_env.physics import rpy_from_rotation
 from swcf_env.terrain import step_heights
 
+STROKE_ROWS = ("mid", "up", "down", "lmin", "lmax", "pq2", "twopq", "sign", "offset", "ke",
+               "direction")  # fmt: skip
+"""Rows of :func:`stroke_command`'s ``consts`` (one column per cylinder)."""
+
 
 def stroke_command(
     a: np.ndarray,
-    mid: np.ndarray,
-    up: np.ndarray,
-    down: np.ndarray,
-    lmin: np.ndarray,
-    lmax: np.ndarray,
-    pq2: np.ndarray,
-    twopq: np.ndarray,
-    sign: np.ndarray,
-    offset: np.ndarray,
+    consts: np.ndarray,
     qpos: np.ndarray,
     leg_qpos: np.ndarray,
-    ke: np.ndarray,
-    direction: np.ndarray,
     vlim: float,
     target_angle: np.ndarray,
     command: np.ndarray,
 ) -> None:
     """Stroke actions ``a`` (six, in [−1, 1]) → ``target_angle`` (rad) and the servo's
-    normalised ``command``, written in place.
+    normalised ``command``, written in place; ``consts`` rows as :data:`STROKE_ROWS`.
 
     Per cylinder: target length ``mid + a·up`` (a ≥ 0) or ``mid + a·down`` (m), clipped to
     ``[lmin, lmax]``; the cosine law ``sign·acos((pq2 − x²)/twopq) + offset``
     (:meth:`swcf_env.kinematics.CylinderMap.to_angles`); the command
-    ``clip((target − θ)·K_e·s / vlim, −1, 1)`` with θ = ``qpos[leg_qpos]``."""
+    ``clip((target − θ)·ke·direction / vlim, −1, 1)`` with θ = ``qpos[leg_qpos]``."""
     for k in range(6):
         x = a[k]
-        t = mid[k] + x * up[k] if x >= 0 else mid[k] + x * down[k]
-        xc = min(max(t, lmin[k]), lmax[k])  # np.clip = minimum(maximum(x, lo), hi)
-        ang = sign[k] * math.acos((pq2[k] - xc * xc) / twopq[k]) + offset[k]
+        t = consts[0, k] + x * consts[1, k] if x >= 0 else consts[0, k] + x * consts[2, k]
+        xc = min(max(t, consts[3, k]), consts[4, k])  # np.clip = minimum(maximum(x, lo), hi)
+        ang = consts[7, k] * math.acos((consts[5, k] - xc * xc) / consts[6, k]) + consts[8, k]
         target_angle[k] = ang
-        e = (ang - qpos[leg_qpos[k]]) * ke[k] * direction[k] / vlim
+        e = (ang - qpos[leg_qpos[k]]) * consts[9, k] * consts[10, k] / vlim
         command[k] = 1.0 if e > 1.0 else (-1.0 if e < -1.0 else e)
 
 
