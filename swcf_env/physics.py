@@ -164,6 +164,7 @@ class ChassisPhysics:
         self._v_base = d.site_xpos[h.base_site_id]
         self._v_ten_len = d.ten_length[self._ten_sl] if self._ten_sl is not None else None
         self._v_qpos, self._v_qvel = d.qpos, d.qvel
+        self._contacts = d.contact  # follows d.ncon
         self._root_dof = int(h.root_dof_adr)
         drive = _as_slice(self._drive_act)
         self._v_drive_ctrl = d.ctrl[drive] if drive is not None else None
@@ -351,7 +352,7 @@ class ChassisPhysics:
 
     def body_terrain_contact(self) -> bool:
         """True if the frame or a leg (anything but a tyre) touches the terrain."""
-        return self.handles.body_terrain_contact(self.model, self.data)
+        return self.handles.body_terrain_contact(self.model, self.data, self._contacts)
 
     def shift_along_x(self, dx: float) -> None:
         """Move the chassis ``dx`` m along world x (reset noise), then ``mj_forward``."""

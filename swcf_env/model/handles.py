@@ -10,6 +10,7 @@ Orders (the project's):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -159,13 +160,17 @@ class ChassisHandles:
             out[w] += f6[0]
         return out
 
-    def body_terrain_contact(self, model: mujoco.MjModel, data: mujoco.MjData) -> bool:
-        """True if any frame/leg collision geom touches a terrain geom (wheels excluded)."""
+    def body_terrain_contact(
+        self, model: mujoco.MjModel, data: mujoco.MjData, contacts: Any = None
+    ) -> bool:
+        """True if any frame/leg collision geom touches a terrain geom (wheels excluded);
+        ``contacts``: ``data.contact`` if already at hand (it follows ``data.ncon``)."""
         del model
-        if data.ncon == 0:
-            return False
         bad = self._bad_rows  # a Python loop over the few contacts beats fancy indexing
-        return any(bad[a][b] for a, b in data.contact.geom.tolist())
+        for a, b in (data.contact if contacts is None else contacts).geom.tolist():
+            if bad[a][b]:
+                return True
+        return False
 
     # ------------------------------------------------------------------ writers
     def set_initial_pose(
