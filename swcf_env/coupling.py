@@ -14,7 +14,9 @@ MuJoCo's ``implicitfast`` integrator), and before every physics step
 * ``"python"``: the same function as plain Python between ``mj_step1`` and ``mj_step2``
   (what ``mj_step`` does), for machines without numba (``SWCF_NUMBA=0``).
 
-Both give the same trajectory (tests/test_fast_path.py).
+Both give the same trajectory (tests/test_fast_path.py).  After the period one function,
+:func:`end_period` (compiled with numba when it is installed), averages the touch sensors
+and checks that the state is healthy.
 """
 
 from __future__ import annotations

@@ -2,9 +2,11 @@
 
 :class:`swcf_env.env.SWCFEnv` spends most of its non-physics time per control step on two
 jobs: turning a stroke action into target angles and servo commands
-(:class:`swcf_env.actions.StrokeMap`), and assembling the observation
+(:class:`swcf_env.actions.ActionMap`), and assembling the observation
 (:class:`swcf_env.observation.Observer`).
-With numba installed both run as one compiled call each; the functions here do the same
+With numba installed both run as one compiled call each (on the step terrain
+:func:`observe_on_step`, which composes the frame angles, the profile points, the step's
+height rule and :func:`fill_observation`); the functions here do the same
 floating-point operations in the same order as the plain-Python/numpy code they replace
 (no fast-math): the observation is bit for bit the same, the target angles agree to
 1e-15 rad (libm's ``acos`` and numpy's ``arccos`` can differ in the last bit) —

@@ -5,7 +5,7 @@ The table of entries is in :mod:`swcf_env.env`'s docstring. Terrain heights come
 the terrain's own rule (:meth:`swcf_env.terrain.Terrain.heights`). The entries are written
 by one function, :func:`swcf_env.fast_step.fill_observation` (with the profile points of
 :func:`swcf_env.fast_step.profile_points`), behind :meth:`Observer.observe`: compiled with
-numba, the same function as Python without it; on the step terrain, compiled, one call
+numba, the same function as Python without it; on the step terrain one call
 (:func:`swcf_env.fast_step.observe_on_step`) runs the frame angles, the profile points,
 :func:`swcf_env.terrain.step_heights` and the fill. SI units.
 """
@@ -102,10 +102,10 @@ class Observer:
         self._valve_at = -1 if layout.valve_states is None else layout.valve_states.start
         self._pressure_at = -1 if layout.pressures is None else layout.pressures.start
         self._limits = (float(a.spool_limit), float(a.current_limit))
-        # the step terrain, compiled: the whole observation in one call
+        # the step terrain: the whole observation in one call
         self._on_step = None
-        if k is not None and lv is not None and isinstance(terrain, StepTerrain):
-            self._on_step = k.observe_on_step
+        if lv is not None and isinstance(terrain, StepTerrain):
+            self._on_step = fast_step.observe_on_step if k is None else k.observe_on_step
             self._rpy = np.zeros(3)
             self._step_args = (
                 self._xs, self._ys, self._hs, self._offs, self.profile_start, lv.frame_xmat,

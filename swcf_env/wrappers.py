@@ -20,8 +20,10 @@ class EpisodeMetricsInfo(gym.Wrapper, RecordConstructorArgs):
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         """Step; on the episode's last step add ``episode_metrics`` if missing."""
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        if (terminated or truncated) and "episode_metrics" not in info:
-            info = dict(info)
-            info["episode_metrics"] = self.env.unwrapped.episode_metrics()
+        out = self.env.step(action)
+        if not (out[2] or out[3]) or "episode_metrics" in out[4]:
+            return out
+        obs, reward, terminated, truncated, info = out
+        info = dict(info)
+        info["episode_metrics"] = self.env.unwrapped.episode_metrics()
         return obs, reward, terminated, truncated, info
