@@ -103,6 +103,11 @@ class Terrain(ABC):
     def heights(self, x: ArrayLike, y: ArrayLike) -> FloatArray:
         """Terrain surface height (m, world z) at world points ``(x, y)`` (m), vectorised."""
 
+    def heights_into(self, x: FloatArray, y: FloatArray, out: FloatArray) -> None:
+        """:meth:`heights` (m) at 1-D float64 world points ``x``, ``y`` (m), written into
+        ``out``: for per-step callers with preallocated buffers."""
+        out[:] = self.heights(x, y)
+
     def height_at(self, x: float, y: float) -> float:
         """Terrain surface height (m) at the world point ``(x, y)`` (m)."""
         return float(self.heights(x, y))
@@ -299,6 +304,20 @@ class StepTerrain(Terrain):
             & (np.abs(ya) <= 0.5 * self.width)
         )
         return np.where(on, self.obstacle_height, 0.0)
+
+    def heights_into(self, x: FloatArray, y: FloatArray, out: FloatArray) -> None:
+        """:meth:`heights` (m) at 1-D float64 world points ``x``, ``y`` (m), into ``out``."""
+        k = _step_kernel()
+        if k is None:
+            out[:] = self.heights(x, y)
+            return
+        k(x, y, *self.step_parameters(), out)
+
+    def step_parameters(self) -> tuple[float, float, float, float]:
+        """``(face x, far end x, half width, height)`` (m): the step as :func:`step_heights`
+        takes it."""
+        lo = self.face_x
+        return lo, lo + self.top_length, 0.5 * self.width, self.obstacle_height
 
 
 @dataclass(frozen=True)
@@ -762,15 +781,16 @@ def _forest_kernel() -> object:
     return _compiled(_forest_heights)
 
 
-def _step_heights(
+def step_heights(
     x: FloatArray, y: FloatArray, lo: float, hi: float, half: float, h: float, out: FloatArray
 ) -> None:
     """:meth:`StepTerrain.heights` per point: ``h`` where ``lo ≤ x ≤ hi`` and ``|y| ≤ half``,
-    else 0 (m), into ``out``."""
+    else 0 (m), into ``out`` (:meth:`StepTerrain.step_parameters` gives ``lo, hi, half,
+    h``)."""
     for k in range(x.shape[0]):
         out[k] = h if (x[k] >= lo and x[k] <= hi and abs(y[k]) <= half) else 0.0
 
 
 def _step_kernel() -> object:
-    """The compiled :func:`_step_heights`, or ``None``."""
-    return _compiled(_step_heights)
+    """The compiled :func:`step_heights`, or ``None``."""
+    return _compiled(step_heights)
