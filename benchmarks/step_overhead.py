@@ -43,43 +43,31 @@ def _spread(values: list[float]) -> dict[str, float]:
     return {"median": statistics.median(values), "min": min(values), "max": max(values)}
 
 
-def _replay_chunks(env: Any, seconds_sim: float, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    """``(start state, controls)`` chunks of the substeps that random-action stroke steps
-    (resets on episode end) recorded over ``seconds_sim`` simulated s."""
-    u = env.unwrapped
-    m = u.model
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
-    n_steps = int(round(seconds_sim / u.dt))
+def _replay_chunks(
+    model: Any, segments: list[tuple[np.ndarray, np.ndarray]]
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``(start state, controls)`` chunks of :data:`CHUNK_SUBSTEPS` substeps of the
+    episodes :func:`benchmarks.run.record_controls` recorded, each chunk's start state
+    from the open-loop replay of its episode."""
+    d = mujoco.MjData(model)
     chunks = []
-    d = mujoco.MjData(m)
-    while n_steps > 0:
-        s0 = np.empty(mujoco.mj_stateSize(m, spec))
-        mujoco.mj_getState(m, u.data, s0, spec)
-        u.physics.ctrl_log = log = []
-        while n_steps > 0:
-            _, _, term, trunc, _ = env.step(env.action_space.sample())
-            n_steps -= 1
-            if term or trunc:
-                break
-        u.physics.ctrl_log = None
-        ctrl = np.asarray(log)
-        states, _ = rollout.rollout(m, d, s0, ctrl)
+    for s0, ctrl in segments:
+        states, _ = rollout.rollout(model, d, s0, ctrl)
         states = states.reshape(ctrl.shape[0], -1)
         for a in range(0, ctrl.shape[0] - CHUNK_SUBSTEPS + 1, CHUNK_SUBSTEPS):
             start = s0 if a == 0 else states[a - 1]
             chunks.append((np.array(start), ctrl[a : a + CHUNK_SUBSTEPS]))
-        env.reset()
     return chunks
 
 
 def stroke(seconds: float, seed: int = 0) -> dict[str, Any]:
     """The ``stroke`` measurement (module docstring) over about ``seconds`` wall s."""
-    env = gym.make("SWCF-v0")
+    from benchmarks.run import record_controls  # here: --compare's parent runs by path
+
+    env, segments = record_controls(22.0, seed=seed)
     u = env.unwrapped
     ts = float(u.model.opt.timestep)
-    chunks = _replay_chunks(env, 22.0, seed)
+    chunks = _replay_chunks(u.model, segments)
     env.reset(seed=seed)
     env.action_space.seed(seed)
     m, d = u.model, mujoco.MjData(u.model)
