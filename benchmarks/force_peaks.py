@@ -56,7 +56,7 @@ def episode(cls: type, height_m: float, seed: int) -> dict[str, object]:
             for k, s in enumerate(STAGES)
             if (st == k).any()
         },
-        "airborne": float((f <= CONTACT_FORCE_N).all(axis=1).mean()),
+        "airborne": float(info["episode_metrics"]["airborne_fraction"]),
         "rear_off_front_lift": float((front[:, 4:] <= CONTACT_FORCE_N).all(axis=1).mean())
         if len(front)
         else float("nan"),
