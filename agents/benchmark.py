@@ -44,6 +44,7 @@ from agents.evaluate import (
     to_jsonable,
 )
 from agents.learning_curve import plot_learning_curve, read_learning_curve
+from agents.residual import evaluation_kwargs
 from agents.train import ALGOS, CONFIG_FILE, MODEL_FILE
 
 DEFAULT_HEIGHTS_MM: tuple[float, ...] = (100.0, 200.0, 300.0, 411.1, 450.0)
@@ -304,7 +305,12 @@ def run_benchmark(
             log(f"{entry.name}: {entry.status} ({entry.reason})")
             continue
         for h in heights:
-            kwargs = {**entry.env_kwargs, "obstacle_height": h / 1000.0, **overrides}
+            # a residual run's height cycle and metric reward are training aids
+            kwargs = {
+                **evaluation_kwargs(entry.env_kwargs),
+                "obstacle_height": h / 1e3,
+                **overrides,
+            }
             bar.set_description(f"{entry.name} @ {h:g} mm")
             res = evaluate_policy_episodes(
                 entry.policy,

@@ -18,7 +18,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("agents.cmd_demo", "the main job: the chassis demo"),
     "model": ("swcf_env.model.cli", "write the generated MJCF or render a side view"),
     "config": ("agents.cmd_config", "print or write a shipped config (rl_zoo3 format)"),
-    "train": ("agents.cmd_train", "train PPO/SAC/TD3 from an rl_zoo3-format config"),
+    "train": ("agents.cmd_train", "train PPO/SAC/TD3/ARS from an rl_zoo3-format config"),
     "evaluate": ("agents.cmd_evaluate", "paper metrics of a trained model or a reference policy"),
     "benchmark": ("agents.cmd_benchmark", "trained agents vs PID/conventional over step heights"),
     "bench": ("agents.cmd_bench", "performance suite: mj_step, SWCF/Ant rates, PID, PPO fps"),

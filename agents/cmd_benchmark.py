@@ -26,7 +26,7 @@ def _csv(kind: type) -> object:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``swcf benchmark``."""
     parser.add_argument(
-        "--algos", type=_csv(str), default=list(ALGO_NAMES), help="comma-separated: ppo,sac,td3"
+        "--algos", type=_csv(str), default=list(ALGO_NAMES), help="comma-separated: ppo,sac,td3,ars"
     )
     parser.add_argument(
         "--models-dir",

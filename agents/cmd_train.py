@@ -1,4 +1,4 @@
-"""``swcf train``: train PPO/SAC/TD3 from an rl_zoo3-format config (see :mod:`agents.train`)."""
+"""``swcf train``: train PPO/SAC/TD3/ARS from an rl_zoo3-format config (see :mod:`agents.train`)."""
 
 from __future__ import annotations
 
@@ -8,13 +8,18 @@ from pathlib import Path
 
 from agents.cli_types import nonneg_int, positive_int, seed_type
 
-ALGO_NAMES = ("ppo", "sac", "td3")
+ALGO_NAMES = ("ppo", "sac", "td3", "ars")
 """Keys of :data:`agents.train.ALGOS` (here so ``swcf --help`` needs no SB3 import)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``swcf train``."""
-    parser.add_argument("--algo", required=True, choices=ALGO_NAMES, help="SB3 algorithm")
+    parser.add_argument(
+        "--algo",
+        required=True,
+        choices=ALGO_NAMES,
+        help="SB3 algorithm (ars: sb3-contrib, the train extra)",
+    )
     parser.add_argument(
         "--config",
         type=Path,

@@ -18,10 +18,20 @@ The reference policy is stateful (stage machine, PID integrators): it is reset o
 
 ``observe_reference=True`` appends the reference action for the current observation
 (6 entries in [−1, 1]) to the observation; the observation space grows to match.
+``observe_profile=False`` drops the terrain-profile entries from the agent's observation.
 
 ``import agents.residual`` registers :data:`RESIDUAL_ENV_ID` (``SWCF-Residual-v0``,
 :func:`make_residual_env` on ``SWCF-v0``), which ``swcf train --env-id SWCF-Residual-v0``
 and the shipped ``agents/configs/residual_ppo.yaml`` use.
+
+Two training aids, keywords of :func:`make_residual_env` (not of the base env):
+
+* ``obstacle_heights=[h1, h2, …]`` (m) — :class:`CycleObstacleHeights`: each reset takes
+  the next height of the list, so consecutive episodes see every height in turn.
+* ``metric_reward={…}`` — :class:`EpisodeMetricReward`: the reward is 0 on every step but
+  the last, which pays the episode's score on the paper's metrics
+  (:class:`MetricObjective`: success bonus − CoM fluctuation − frame swings).  Meant for
+  whole-episode learners (ARS); an evaluation drops both (:func:`evaluation_kwargs`).
 
 ``info`` gains ``reference_action`` (the reference policy's action for the step) and
 ``env_action`` (what the env was given), both in the env's action units.  The base env
@@ -34,7 +44,8 @@ otherwise).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -55,9 +66,133 @@ WRAPPER_KWARGS: tuple[str, ...] = (
     "base_env_id",
     "residual_scale",
     "observe_reference",
+    "observe_profile",
     "reference_policy",
+    "obstacle_heights",
+    "metric_reward",
 )
 """Keywords of :func:`make_residual_env` that are not the base env's."""
+
+TRAINING_KWARGS: tuple[str, ...] = ("obstacle_heights", "metric_reward")
+"""Keywords of :func:`make_residual_env` that shape training only; an evaluation at a
+given step height drops them (:func:`evaluation_kwargs`)."""
+
+
+def evaluation_kwargs(env_kwargs: dict[str, Any] | None) -> dict[str, Any]:
+    """``env_kwargs`` of a run without its :data:`TRAINING_KWARGS` (height cycle, metric
+    reward): the env an evaluation at one declared height builds."""
+    return {k: v for k, v in dict(env_kwargs or {}).items() if k not in TRAINING_KWARGS}
+
+
+@dataclass(frozen=True)
+class MetricObjective:
+    """Score of one episode on the paper's metrics (:mod:`swcf_env.task`), paid as the
+    last step's reward by :class:`EpisodeMetricReward`:
+
+    score = success · success_bonus − com_fluctuation_mm · per_com_mm
+            − swing_z_deg · per_swing_z_deg − swing_x_deg · per_swing_x_deg
+    """
+
+    success_bonus: float = 1000.0
+    """Paid when the episode crossed (its metrics' ``success``); larger than the metric
+    terms can differ between episodes (a chassis that does not climb has a small CoM
+    fluctuation and pitch swing), so that failing never pays."""
+    per_com_mm: float = 1.0
+    """× CoM vertical fluctuation, per mm."""
+    per_swing_z_deg: float = 5.0
+    """× frame swing about Z (pitch, peak to peak), per degree."""
+    per_swing_x_deg: float = 5.0
+    """× frame swing about X (roll, peak to peak), per degree."""
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            if not (ok and math.isfinite(value) and value >= 0):
+                raise ValueError(
+                    f"metric_reward[{name!r}] must be a finite number ≥ 0, got {value!r}"
+                )
+            object.__setattr__(self, name, float(value))
+
+    def score(self, metrics: Mapping[str, Any]) -> float:
+        """The score of an episode's ``info["episode_metrics"]``."""
+        return (
+            self.success_bonus * float(bool(metrics["success"]))
+            - self.per_com_mm * float(metrics["com_fluctuation_mm"])
+            - self.per_swing_z_deg * float(metrics["swing_z_deg"])
+            - self.per_swing_x_deg * float(metrics["swing_x_deg"])
+        )
+
+
+def metric_objective(spec: Mapping[str, Any] | MetricObjective | None) -> MetricObjective:
+    """A :class:`MetricObjective` from its keywords (``{}``: the defaults); a ``ValueError``
+    naming ``metric_reward`` for an unknown key or a bad value."""
+    if isinstance(spec, MetricObjective):
+        return spec
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"metric_reward must be a mapping of MetricObjective fields, got {spec!r}")
+    fields = set(MetricObjective.__dataclass_fields__)
+    bad = sorted(set(spec) - fields)
+    if bad:
+        raise ValueError(f"metric_reward keys must be in {sorted(fields)}, got {bad}")
+    return MetricObjective(**spec)
+
+
+class EpisodeMetricReward(gym.Wrapper):
+    """Reward 0 on every step but the episode's last, which pays
+    :meth:`MetricObjective.score` of its ``info["episode_metrics"]`` (read from the env
+    when the info lacks them).  The env's own reward is kept in ``info["env_reward"]``."""
+
+    def __init__(self, env: gym.Env, objective: MetricObjective = MetricObjective()) -> None:
+        super().__init__(env)
+        self.objective = objective
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """The env's step with the reward replaced (class docstring)."""
+        obs, env_reward, terminated, truncated, info = self.env.step(action)
+        info = dict(info)
+        info["env_reward"] = env_reward
+        reward = 0.0
+        if terminated or truncated:
+            metrics = info.get("episode_metrics") or self.env.unwrapped.episode_metrics()
+            reward = self.objective.score(metrics)
+        return obs, reward, terminated, truncated, info
+
+
+def check_heights(heights: Any) -> list[float]:
+    """``heights`` (m) as a list of floats; a ``ValueError`` naming ``obstacle_heights``
+    unless it is a non-empty sequence of finite numbers > 0."""
+    if isinstance(heights, str | bytes) or not isinstance(heights, Sequence) or not heights:
+        raise ValueError(
+            f"obstacle_heights must be a non-empty list of heights (m), got {heights!r}"
+        )
+    out = []
+    for h in heights:
+        ok = isinstance(h, int | float | np.floating) and not isinstance(h, bool)
+        if not (ok and math.isfinite(h) and h > 0):
+            raise ValueError(f"obstacle_heights entries must be finite heights > 0 (m), got {h!r}")
+        out.append(float(h))
+    return out
+
+
+class CycleObstacleHeights(gym.Wrapper):
+    """Each reset sets the next step height of ``heights`` (m, in turn, from the first)
+    through the env's ``set_obstacle_height`` (which rebuilds the terrain at the reset)."""
+
+    def __init__(self, env: gym.Env, heights: Sequence[float]) -> None:
+        super().__init__(env)
+        self.heights = check_heights(heights)
+        self._next = 0
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """Set the next height, then reset the env."""
+        height = self.heights[self._next % len(self.heights)]
+        if height != self.env.get_wrapper_attr("obstacle_height"):
+            self.env.get_wrapper_attr("set_obstacle_height")(height)
+        self._next += 1
+        return self.env.reset(seed=seed, options=options)
+
 
 REFERENCES: dict[str, tuple[type, dict[str, Any]]] = {
     "pid": (PIDPolicy, {"gains": "paper"}),
@@ -87,6 +222,9 @@ class ResidualActionWrapper(gym.Wrapper):
         (default: ``PIDPolicy(env, gains="paper")``); called with this wrapper's ``env``.
     :param scale: bound of the correction, in (0, 1] (env action units).
     :param observe_reference: append the reference action to the observation.
+    :param observe_profile: keep the terrain-profile entries of the observation
+        (``observation_layout.profile``); ``False`` drops them from what the agent sees
+        (the reference policy still reads the whole observation).
     """
 
     def __init__(
@@ -95,11 +233,16 @@ class ResidualActionWrapper(gym.Wrapper):
         reference: Callable[[gym.Env], Any] | None = None,
         scale: float = DEFAULT_SCALE,
         observe_reference: bool = False,
+        observe_profile: bool = True,
     ) -> None:
         super().__init__(env)
         self.scale = check_scale(scale)
-        if not isinstance(observe_reference, bool):
-            raise ValueError(f"observe_reference must be True or False, got {observe_reference!r}")
+        for name, flag in (
+            ("observe_reference", observe_reference),
+            ("observe_profile", observe_profile),
+        ):
+            if not isinstance(flag, bool):
+                raise ValueError(f"{name} must be True or False, got {flag!r}")
         self.observe_reference = observe_reference
         box = env.action_space
         if not (isinstance(box, spaces.Box) and np.all(box.low == -1) and np.all(box.high == 1)):
@@ -107,12 +250,20 @@ class ResidualActionWrapper(gym.Wrapper):
         self.action_space = spaces.Box(-1.0, 1.0, box.shape, np.float32)
         n = int(np.prod(box.shape))
         obs = env.observation_space
-        if observe_reference:
-            if not (isinstance(obs, spaces.Box) and len(obs.shape) == 1):
-                raise ValueError(f"observe_reference needs a 1-D Box observation, got {obs}")
+        flat = isinstance(obs, spaces.Box) and len(obs.shape) == 1
+        if (observe_reference or not observe_profile) and not flat:
+            raise ValueError(f"observe_reference/observe_profile need a 1-D Box, got {obs}")
+        self._keep: np.ndarray | None = None
+        """Indices of the env observation the agent sees (``None``: all)."""
+        if not observe_profile:
+            drop = np.arange(obs.shape[0])[env.get_wrapper_attr("observation_layout").profile]
+            self._keep = np.setdiff1d(np.arange(obs.shape[0]), drop)
+        if flat:
+            keep = self._keep if self._keep is not None else slice(None)
+            extra = n if observe_reference else 0
             self.observation_space = spaces.Box(
-                np.concatenate([obs.low, -np.ones(n)]).astype(obs.dtype),
-                np.concatenate([obs.high, np.ones(n)]).astype(obs.dtype),
+                np.concatenate([obs.low[keep], -np.ones(extra)]).astype(obs.dtype),
+                np.concatenate([obs.high[keep], np.ones(extra)]).astype(obs.dtype),
                 dtype=obs.dtype,
             )
         self._factory = reference if reference is not None else reference_factory("pid")
@@ -148,9 +299,10 @@ class ResidualActionWrapper(gym.Wrapper):
         return self._reference_action.copy()
 
     def _observation(self, obs: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        seen = obs if self._keep is None else obs[self._keep]
         if not self.observe_reference:
-            return obs
-        return np.concatenate([obs, ref.astype(obs.dtype)])
+            return seen
+        return np.concatenate([seen, ref.astype(obs.dtype)])
 
     # ------------------------------------------------------------------ gymnasium
     def reset(
@@ -202,7 +354,10 @@ def make_residual_env(
     *,
     residual_scale: float = DEFAULT_SCALE,
     observe_reference: bool = False,
+    observe_profile: bool = True,
     reference_policy: str = "pid",
+    obstacle_heights: Sequence[float] | None = None,
+    metric_reward: Mapping[str, Any] | None = None,
     **env_kwargs: Any,
 ) -> gym.Env:
     """``gym.make(base_env_id, **env_kwargs)`` wrapped in :class:`ResidualActionWrapper`.
@@ -213,17 +368,35 @@ def make_residual_env(
 
     :param residual_scale: bound of the correction, in (0, 1] (env action units).
     :param observe_reference: append the reference action to the observation.
+    :param observe_profile: keep the terrain profile in the agent's observation.
     :param reference_policy: ``"pid"`` (default), ``"conventional"`` or ``"servo"``.
+    :param obstacle_heights: step heights (m) the resets cycle through
+        (:class:`CycleObstacleHeights`); ``None``: the one ``obstacle_height``.
+    :param metric_reward: :class:`MetricObjective` keywords (``{}``: its defaults): the
+        reward becomes the episode's score (:class:`EpisodeMetricReward`); ``None``: the
+        env's reward.
     :param env_kwargs: ``gym.make`` keywords of the base env (``obstacle_height`` in m, …).
     """
     check_scale(residual_scale, "residual_scale")
     factory = reference_factory(reference_policy)
+    objective = metric_objective(metric_reward) if metric_reward is not None else None
     cls = REFERENCES[reference_policy][0]
+    if obstacle_heights is not None:
+        env_kwargs = {**env_kwargs, "obstacle_height": check_heights(obstacle_heights)[0]}
     env = gym.make(base_env_id, **{**cls.env_kwargs, **env_kwargs})
     try:
-        return ResidualActionWrapper(
-            env, factory, scale=residual_scale, observe_reference=observe_reference
+        if obstacle_heights is not None:
+            env = CycleObstacleHeights(env, obstacle_heights)
+        wrapped: gym.Env = ResidualActionWrapper(
+            env,
+            factory,
+            scale=residual_scale,
+            observe_reference=observe_reference,
+            observe_profile=observe_profile,
         )
+        if objective is not None:
+            wrapped = EpisodeMetricReward(wrapped, objective)
+        return wrapped
     except Exception:
         env.close()
         raise

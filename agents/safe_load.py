@@ -45,6 +45,13 @@ _REBUILT_BY_SB3 = frozenset(
 )
 """Serialized model entries SB3 rebuilds itself when they are ``None`` (set-up or learn)."""
 
+_REBUILT_HERE = frozenset({"weights"})
+"""Serialized entries :func:`load_sb3_model` rebuilds after loading (ARS's parameter
+vector, from the loaded policy)."""
+
+_SCHEDULES = {"delta_std_schedule": "delta_std"}
+"""Serialized schedules → the constructor argument they are built from (ARS)."""
+
 
 class UntrustedFileError(ValueError):
     """Loading this file would unpickle it; pass ``trust=True`` (``--trust``) if you trust it."""
@@ -238,8 +245,13 @@ def load_sb3_model(
             custom[key] = action_space
         elif key == "policy_kwargs":
             custom[key] = dict(policy_kwargs or {})
-        elif key in _REBUILT_BY_SB3:
+        elif key in _REBUILT_BY_SB3 or key in _REBUILT_HERE:
             custom[key] = None
+        elif key in _SCHEDULES:
+            from stable_baselines3.common.utils import FloatSchedule
+
+            name = _SCHEDULES[key]
+            custom[key] = FloatSchedule(given.get(name, defaults.get(name)))
         elif key in given:
             custom[key] = given[key]
         elif key in defaults:
@@ -251,6 +263,15 @@ def load_sb3_model(
             f"{path}: serialized entries {missing} would be unpickled (unpickling can run "
             "code): load it only if you trust it (--trust)"
         )
-    if trust:
-        return algo_cls.load(path, **load_kwargs)
-    return algo_cls.load(path, custom_objects=custom, **load_kwargs)
+    model = (
+        algo_cls.load(path, **load_kwargs)
+        if trust
+        else algo_cls.load(path, custom_objects=custom, **load_kwargs)
+    )
+    if "weights" in keys:
+        # ARS: its set-up sets ``weights`` to the (zeroed) initial policy; the loaded
+        # policy's parameters are the trained ones, so resume from them
+        import torch
+
+        model.weights = torch.nn.utils.parameters_to_vector(model.policy.parameters()).detach()
+    return model

@@ -1,4 +1,4 @@
-"""Train SB3 agents (PPO, SAC, TD3) from rl_zoo3-format YAML configs.
+"""Train SB3 agents (PPO, SAC, TD3; ARS from sb3-contrib) from rl_zoo3-format YAML configs.
 
 One YAML file per algorithm, keyed by env id, exactly as rl_zoo3 reads it::
 
@@ -28,6 +28,10 @@ and writes the run folder::
 ``eval/learning_curve.jsonl``: one JSON line per evaluation — env steps, success rate,
 CoM fluctuation and frame swings of the evaluation episodes (:mod:`agents.learning_curve`,
 drawn by ``swcf curve``).
+
+ARS (sb3-contrib's Augmented Random Search) scores each candidate policy by whole
+episodes' returns; its ``n_envs`` is the number of worker processes that evaluate the
+candidates (sb3-contrib's ``AsyncEval``, each worker one env), the model's own env is one.
 """
 
 from __future__ import annotations
@@ -45,7 +49,7 @@ import signal
 import sys
 import zipfile
 import zlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -84,8 +88,40 @@ from agents.safe_load import (
 )
 from swcf_env.wrappers import EpisodeMetricsInfo
 
-ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3}
-"""Algorithm name (as on the command line) → SB3 class."""
+
+class _Algos(Mapping[str, type[BaseAlgorithm]]):
+    """Algorithm name → class; ``"ars"`` (sb3-contrib's ARS, the ``train`` extra) is
+    imported when first asked for, with a message naming the extra when it is missing."""
+
+    _EAGER: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3}
+    _NAMES = ("ppo", "sac", "td3", "ars")
+
+    def __getitem__(self, name: str) -> type[BaseAlgorithm]:
+        if name in self._EAGER:
+            return self._EAGER[name]
+        if name == "ars":
+            try:
+                from sb3_contrib import ARS
+            except ImportError as exc:
+                raise ValueError(
+                    "algo 'ars' needs sb3-contrib: pip install 'swcf-env[train]'"
+                ) from exc
+            return ARS
+        raise KeyError(name)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._NAMES)
+
+    def __len__(self) -> int:
+        return len(self._NAMES)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._NAMES
+
+
+ALGOS: Mapping[str, type[BaseAlgorithm]] = _Algos()
+"""Algorithm name (as on the command line) → SB3 class (``"ars"``: sb3-contrib's
+Augmented Random Search, imported on first use)."""
 
 CONFIG_DIR = Path(str(resources.files("agents") / "configs"))
 """The shipped configs (package data ``agents/configs``; default per algorithm: ``<algo>.yaml``)."""
@@ -761,8 +797,11 @@ def train(
         check_checkpoint(resume_path)
     # VecCheckNan: a non-finite action (or observation) raises here, in this process,
     # before it can kill a SubprocVecEnv worker.
+    is_ars = config.algo == "ars"
     env: VecEnv = VecCheckNan(
-        make_env(config.env_id, config.n_envs, seed, config.env_kwargs, vec_env=vec_env),
+        make_env(
+            config.env_id, 1 if is_ars else config.n_envs, seed, config.env_kwargs, vec_env=vec_env
+        ),
         raise_exception=True,
     )
     if resume_path is not None:
@@ -891,6 +930,9 @@ def train(
         progress_bar = progress_bar_available()
     interrupted = False
     non_finite: str | None = None
+    learn_kwargs: dict[str, Any] = {}
+    if is_ars and config.n_envs > 1:
+        learn_kwargs["async_eval"] = _ars_workers(config, seed, model)
     try:
         model.learn(
             total_timesteps=config.n_timesteps,
@@ -898,6 +940,7 @@ def train(
             reset_num_timesteps=resume_path is None,
             tb_log_name=config.algo,
             progress_bar=progress_bar,
+            **learn_kwargs,
         )
     except KeyboardInterrupt:
         interrupted = True
@@ -915,6 +958,8 @@ def train(
     finally:
         if eval_env is not None:
             eval_env.close()
+        if "async_eval" in learn_kwargs:
+            close_async_eval(learn_kwargs["async_eval"])
     save_run(model, out, replay_buffer=save_replay_buffer)
     close_vec_env(env)
     log(
@@ -922,6 +967,48 @@ def train(
         f"{model.num_timesteps - steps_before} this run)"
     )
     return TrainResult(model, out, model.num_timesteps, interrupted, tb, non_finite)
+
+
+def _ars_worker_env(
+    env_id: str, seed: int, env_kwargs: dict[str, Any], normalize: dict[str, Any] | None
+) -> VecEnv:
+    """One ARS evaluation worker's env, built in the worker process, which then ignores
+    SIGINT (as :func:`_worker_gym_make`: Ctrl-C reaches only the main process)."""
+    if multiprocessing.parent_process() is not None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    env: VecEnv = make_env(env_id, 1, seed, env_kwargs)
+    return VecNormalize(env, **normalize) if normalize is not None else env
+
+
+def _ars_workers(config: TrainConfig, seed: int, model: BaseAlgorithm) -> Any:
+    """sb3-contrib's ``AsyncEval`` with ``config.n_envs`` worker processes (seeds
+    ``seed+1 …``), each evaluating ARS candidates on its own env."""
+    from sb3_contrib.common.vec_env import AsyncEval
+
+    normalize = dict(config.normalize_kwargs) if config.normalize else None
+    fns = [
+        functools.partial(
+            _ars_worker_env, config.env_id, seed + 1 + i, dict(config.env_kwargs), normalize
+        )
+        for i in range(config.n_envs)
+    ]
+    return AsyncEval(fns, model.policy)
+
+
+def close_async_eval(async_eval: Any, join_s: float = 5.0) -> None:
+    """Close sb3-contrib's ``AsyncEval``; after an interrupt in the middle of an iteration
+    (its workers still evaluating, up to a whole iteration more) terminate them instead
+    of waiting for their results."""
+    if async_eval.closed:
+        return
+    if not async_eval.waiting:
+        async_eval.close()
+        return
+    for process in async_eval.processes:
+        process.terminate()
+    for process in async_eval.processes:
+        process.join(join_s)
+    async_eval.closed = True
 
 
 def close_vec_env(env: VecEnv, poll_s: float = 2.0) -> None:

@@ -20,6 +20,7 @@ from typing import Any
 from agents.benchmark import bootstrap_ci
 from agents.evaluate import evaluate_policy_episodes, load_model, reference_policy_factory
 from agents.policies import PIDPolicy
+from agents.residual import evaluation_kwargs
 from agents.train import read_run_config
 
 METRICS = ("success", "com_fluctuation_mm", "swing_z_deg")
@@ -30,7 +31,7 @@ def compare(run_dir: Path, model_file: str, seeds: int, height_m: float) -> dict
     """Agent and PID on seeds 0…``seeds``−1 at ``height_m`` (m): per-metric mean and CI."""
     model = load_model(run_dir, model_file=model_file)
     cfg = read_run_config(run_dir)
-    kwargs = dict((cfg.get("hyperparams") or {}).get("env_kwargs") or {})
+    kwargs = evaluation_kwargs((cfg.get("hyperparams") or {}).get("env_kwargs"))
     kwargs["obstacle_height"] = height_m
     agent = evaluate_policy_episodes(model, str(cfg["env_id"]), kwargs, episodes=seeds)
     pid = evaluate_policy_episodes(

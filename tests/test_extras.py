@@ -83,3 +83,66 @@ def test_sb3_vec_video_recorder(tmp_path: Path) -> None:
     videos = sorted(tmp_path.glob("swcf*.mp4"))
     assert len(videos) == 1
     assert 20 <= len(_frames(videos[0])) <= 21
+
+
+def test_ars_residual_trains_with_workers_and_loads_without_unpickling(tmp_path: Path) -> None:
+    """``swcf train --algo ars`` (sb3-contrib, the train extra) on the residual env with
+    two evaluation workers: the weights move off the zero policy (the PID), and the run
+    loads without unpickling with the trained parameters as ARS's weight vector."""
+    import torch
+    import yaml
+
+    from agents.evaluate import load_model
+    from agents.train import load_config, train
+
+    doc = yaml.safe_load((CONFIG_DIR / "residual_ars.yaml").read_text())
+    block = doc["SWCF-Residual-v0"]
+    block.update(n_timesteps=1200, n_envs=2, n_delta=2, n_top=1)
+    # the metric reward is paid at the env's own 11-s end, which 50-step episodes never reach
+    del block["env_kwargs"]["metric_reward"]
+    block["env_kwargs"]["max_episode_steps"] = 50
+    (tmp_path / "ars.yaml").write_text(yaml.safe_dump(doc))
+    cfg = load_config(tmp_path / "ars.yaml", "ars", "SWCF-Residual-v0")
+    result = train(cfg, tmp_path / "run", eval_freq=0, save_freq=0, progress_bar=False, verbose=0)
+    trained = torch.nn.utils.parameters_to_vector(result.model.policy.parameters()).detach()
+    assert float(trained.abs().max()) > 0.0  # moved off the zero policy
+    loaded = load_model(tmp_path / "run")
+    assert loaded.algo == "ars"
+    torch.testing.assert_close(loaded.model.weights, trained, rtol=0, atol=0)
+    obs = np.zeros(loaded.model.observation_space.shape, dtype=np.float32)
+    a, _ = loaded.model.predict(obs, deterministic=True)
+    b, _ = result.model.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_ars_ctrl_c_to_the_process_group_saves_and_exits_130(tmp_path: Path) -> None:
+    """Ctrl-C during an ARS iteration: the evaluation workers ignore SIGINT, the main
+    process saves a checkpoint and model.zip, terminates the workers (no wait for their
+    results) and exits 130 without a traceback."""
+    import signal
+    import time
+
+    import yaml
+
+    block = {"n_timesteps": 10_000_000, "policy": "LinearPolicy", "n_envs": 2,
+             "normalize": "{'norm_obs': True, 'norm_reward': False}", "n_delta": 4}  # fmt: skip
+    conf = tmp_path / "c.yaml"
+    conf.write_text(yaml.safe_dump({"Pendulum-v1": block}))
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "agents.cli", "train", "--algo", "ars", "--env-id",
+           "Pendulum-v1", "--config", str(conf), "--out", str(out), "--eval-freq", "0",
+           "--save-freq", "0", "--verbose", "0", "--no-progress-bar"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not (out / "config.yaml").is_file() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    time.sleep(5.0)
+    t0 = time.monotonic()
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stdout[-2000:] + stderr[-2000:]
+    assert time.monotonic() - t0 < 30
+    assert "Traceback" not in stderr, stderr[-3000:]
+    assert "interrupted at" in stdout
+    assert (out / "model.zip").is_file() and (out / "vecnormalize.npz").is_file()

@@ -249,3 +249,75 @@ def test_training_envs_put_the_metrics_into_a_time_limited_last_step() -> None:
         if has_metrics:
             np.testing.assert_equal(info["episode_metrics"], env.unwrapped.episode_metrics())
         env.close()
+
+
+# --------------------------------------------------------------------------- training aids
+def test_cycle_obstacle_heights_alternates_the_built_step() -> None:
+    """Consecutive resets build the listed steps in turn: the terrain under the front
+    wheels' look-ahead rises by the declared height (the profile's largest entry)."""
+    env = make_residual_env(obstacle_heights=[0.30, 0.4111], **NOISE)
+    layout = env.unwrapped.observation_layout
+    built = []
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)  # the env's whole observation (no reference appended)
+        built.append((env.unwrapped.obstacle_height, float(obs[layout.profile].max())))
+    env.close()
+    assert [h for h, _ in built] == [0.30, 0.4111, 0.30]
+    for h, rise in built:
+        assert rise == pytest.approx(h, abs=0.01)  # the profile sees the step h high
+
+
+def test_metric_reward_pays_the_episode_score_at_the_end_only() -> None:
+    """EpisodeMetricReward: 0 on every step but the last, which pays 1000·success − CoM
+    fluctuation (mm) − 5·(pitch + roll swing) (deg) of the episode's metrics; the env's
+    own reward stays in info."""
+    env = make_residual_env(obstacle_height=HEIGHT_M, metric_reward={}, **NOISE)
+    env.reset(seed=0)
+    rewards, env_rewards = [], []
+    while True:
+        _, reward, terminated, truncated, info = env.step(np.zeros(6))
+        rewards.append(reward)
+        env_rewards.append(info["env_reward"])
+        if terminated or truncated:
+            m = info["episode_metrics"]
+            break
+    env.close()
+    assert all(r == 0.0 for r in rewards[:-1]) and len(rewards) == 1100
+    assert m["success"]  # the PID crosses 300 mm
+    expected = 1000.0 - m["com_fluctuation_mm"] - 5.0 * (m["swing_z_deg"] + m["swing_x_deg"])
+    assert rewards[-1] == pytest.approx(expected, rel=1e-12)
+    assert any(r != 0.0 for r in env_rewards)
+
+
+def test_observe_profile_false_drops_only_the_terrain_profile() -> None:
+    full = make_residual_env(obstacle_height=HEIGHT_M, observe_reference=True, **NOISE)
+    cut = make_residual_env(
+        obstacle_height=HEIGHT_M, observe_reference=True, observe_profile=False, **NOISE
+    )
+    layout = full.unwrapped.observation_layout
+    n_profile = len(range(*layout.profile.indices(layout.size)))
+    a, _ = full.reset(seed=1)
+    b, _ = cut.reset(seed=1)
+    assert cut.observation_space.shape == (a.shape[0] - n_profile,)
+    assert b.shape == cut.observation_space.shape
+    keep = np.setdiff1d(np.arange(a.shape[0]), np.arange(layout.size)[layout.profile])
+    np.testing.assert_array_equal(b, a[keep])
+    full.close()
+    cut.close()
+
+
+def test_training_keywords_are_dropped_for_evaluation_and_checked() -> None:
+    from agents.residual import evaluation_kwargs
+
+    kw = {"obstacle_height": 0.3, "obstacle_heights": [0.3, 0.4], "metric_reward": {}}
+    assert evaluation_kwargs(kw) == {"obstacle_height": 0.3}
+    with pytest.raises(ValueError, match="metric_reward keys"):
+        make_residual_env(metric_reward={"per_com": 1.0})
+    with pytest.raises(ValueError, match="metric_reward"):
+        make_residual_env(metric_reward={"per_com_mm": -1.0})
+    with pytest.raises(ValueError, match="obstacle_heights"):
+        make_residual_env(obstacle_heights=[])
+    with pytest.raises(ValueError, match="obstacle_heights"):
+        make_residual_env(obstacle_heights=[0.3, float("nan")])
+    with pytest.raises(ValueError, match="observe_profile"):
+        make_residual_env(observe_profile="no")
