@@ -44,7 +44,7 @@ from agents.evaluate import (
     to_jsonable,
 )
 from agents.learning_curve import plot_learning_curve, read_learning_curve
-from agents.residual import evaluation_kwargs
+from agents.residual import RESIDUAL_ENV_ID, evaluation_kwargs
 from agents.train import ALGOS, CONFIG_FILE, MODEL_FILE
 
 DEFAULT_HEIGHTS_MM: tuple[float, ...] = (100.0, 200.0, 300.0, 411.1, 450.0)
@@ -217,7 +217,8 @@ def discover_policies(
             continue
         entries.append(
             PolicyEntry(
-                algo,
+                # a residual run corrects the PID: say so in its row
+                f"residual_{algo}" if loaded.env_id == RESIDUAL_ENV_ID else algo,
                 "agent",
                 source=_shown(run),
                 policy=loaded,

@@ -119,30 +119,18 @@ def test_ars_ctrl_c_to_the_process_group_saves_and_exits_130(tmp_path: Path) -> 
     """Ctrl-C during an ARS iteration: the evaluation workers ignore SIGINT, the main
     process saves a checkpoint and model.zip, terminates the workers (no wait for their
     results) and exits 130 without a traceback."""
-    import signal
-    import time
-
     import yaml
+    from train_cli import interrupt_training
 
     block = {"n_timesteps": 10_000_000, "policy": "LinearPolicy", "n_envs": 2,
              "normalize": "{'norm_obs': True, 'norm_reward': False}", "n_delta": 4}  # fmt: skip
     conf = tmp_path / "c.yaml"
     conf.write_text(yaml.safe_dump({"Pendulum-v1": block}))
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "agents.cli", "train", "--algo", "ars", "--env-id",
-           "Pendulum-v1", "--config", str(conf), "--out", str(out), "--eval-freq", "0",
-           "--save-freq", "0", "--verbose", "0", "--no-progress-bar"]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
-    deadline = time.monotonic() + 120
-    while not (out / "config.yaml").is_file() and time.monotonic() < deadline:
-        time.sleep(0.2)
-    time.sleep(5.0)
-    t0 = time.monotonic()
-    os.killpg(proc.pid, signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
+    proc, waited = interrupt_training("ars", "Pendulum-v1", conf, out, after_s=5.0)
+    stdout, stderr = proc.stdout, proc.stderr
     assert proc.returncode == 130, stdout[-2000:] + stderr[-2000:]
-    assert time.monotonic() - t0 < 30
+    assert waited < 30  # the workers were terminated, not waited for
     assert "Traceback" not in stderr, stderr[-3000:]
     assert "interrupted at" in stdout
     assert (out / "model.zip").is_file() and (out / "vecnormalize.npz").is_file()

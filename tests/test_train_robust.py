@@ -5,10 +5,6 @@ process, checkpoint saved, the step named) and Ctrl-C to the whole process group
 from __future__ import annotations
 
 import math
-import os
-import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -16,6 +12,7 @@ import pytest
 import torch
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
+from train_cli import interrupt_training
 
 from agents.train import parse_block, train
 
@@ -84,17 +81,8 @@ def test_ctrl_c_to_the_process_group_saves_and_exits_130(tmp_path: Path) -> None
     conf = tmp_path / "c.yaml"
     conf.write_text(yaml.safe_dump({"Pendulum-v1": TINY}))
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "agents.cli", "train", "--algo", "ppo", "--env-id",
-           "Pendulum-v1", "--config", str(conf), "--out", str(out), "--eval-freq", "0",
-           "--save-freq", "0", "--verbose", "0", "--no-progress-bar"]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
-    deadline = time.monotonic() + 120
-    while not (out / "config.yaml").is_file() and time.monotonic() < deadline:
-        time.sleep(0.2)  # config.yaml is written just before learning starts
-    time.sleep(3.0)
-    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
-    stdout, stderr = proc.communicate(timeout=120)
+    proc, _ = interrupt_training("ppo", "Pendulum-v1", conf, out, after_s=3.0)
+    stdout, stderr = proc.stdout, proc.stderr
     assert proc.returncode == 130, stdout[-2000:] + stderr[-2000:]
     assert "Traceback" not in stderr and "BrokenPipeError" not in stderr, stderr[-3000:]
     assert "interrupted at" in stdout

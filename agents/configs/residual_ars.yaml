@@ -4,7 +4,6 @@
 # env action = clip(PID + 0.2·a, −1, 1) (agents/residual.py; the env stays unaware).
 # A copy to edit: swcf config residual_ars.
 #   swcf train --algo ars --config residual_ars.yaml --env-id SWCF-Residual-v0 --out runs/residual_ars
-#   python -m rl_zoo3.train --algo ars --env SWCF-Residual-v0 --gym-packages agents.residual --conf-file residual_ars.yaml
 # ARS scores every candidate policy on whole episodes, so the reward is the episode's
 # score on the paper's metrics, paid at its end (metric_reward: MetricObjective, defaults
 # 1000·success − CoM fluctuation (mm) − 5·pitch swing (deg) − 5·roll swing (deg); the
