@@ -281,11 +281,16 @@ class ChassisPhysics:
     def _reset_key(self, settle_s: float) -> tuple:
         """What the settled state depends on: ``settle_s``, the bank's constants and the
         model fields an env changes between episodes (friction, masses, inertias,
-        actuator and solver parameters)."""
+        actuator and solver parameters, the contact options of ``opt``)."""
         m = self.model
         sc, per = self.bank.sc, self.bank.per
+        o = m.opt
+        solver = np.array(
+            [o.cone, o.impratio, o.integrator, o.solver, o.iterations, o.tolerance,
+             o.noslip_iterations, o.jacobian, o.disableflags, o.enableflags], dtype=float,
+        )  # fmt: skip
         parts = (
-            m.opt.timestep, m.opt.gravity, m.geom_friction, m.geom_solref, m.geom_solimp,
+            solver, o.timestep, o.gravity, m.geom_friction, m.geom_solref, m.geom_solimp,
             m.geom_size, m.body_mass, m.body_inertia, m.body_ipos, m.actuator_biasprm,
             m.actuator_gainprm, m.actuator_forcerange, m.dof_damping, m.jnt_range, sc, per,
         )  # fmt: skip

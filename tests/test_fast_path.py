@@ -255,4 +255,8 @@ def test_cached_reset_is_bitwise_the_simulated_one() -> None:
     u.model.body_mass[1] *= 1.01  # e.g. domain randomisation
     assert u.physics._reset_key(0.3) != key
     u.model.body_mass[1] /= 1.01
+    assert u.physics._reset_key(0.3) == key
+    u.model.opt.impratio *= 2.0  # a solver option changed in place
+    assert u.physics._reset_key(0.3) != key
+    u.model.opt.impratio /= 2.0
     env.close()
