@@ -18,7 +18,9 @@ The reference policy is stateful (stage machine, PID integrators): it is reset o
 
 ``observe_reference=True`` appends the reference action for the current observation
 (6 entries in [−1, 1]) to the observation; the observation space grows to match.
-``observe_profile=False`` drops the terrain-profile entries from the agent's observation.
+``observe_profile=False`` drops the terrain-profile entries from the agent's observation;
+``observe_feedforward=True`` appends the open-loop policy's valve command (the feedforward
+of the same crossing sequence) after it.
 
 ``import agents.residual`` registers :data:`RESIDUAL_ENV_ID` (``SWCF-Residual-v0``,
 :func:`make_residual_env` on ``SWCF-v0``), which ``swcf train --env-id SWCF-Residual-v0``
@@ -67,6 +69,7 @@ WRAPPER_KWARGS: tuple[str, ...] = (
     "residual_scale",
     "observe_reference",
     "observe_profile",
+    "observe_feedforward",
     "reference_policy",
     "obstacle_heights",
     "metric_reward",
@@ -225,6 +228,10 @@ class ResidualActionWrapper(gym.Wrapper):
     :param observe_profile: keep the terrain-profile entries of the observation
         (``observation_layout.profile``); ``False`` drops them from what the agent sees
         (the reference policy still reads the whole observation).
+    :param observe_feedforward: append the feedforward valve command of the same crossing
+        sequence — the open-loop policy's (:class:`agents.policies.OpenLoopPolicy`, the
+        paper's "without PID": reference cylinder speed ÷ nominal no-load speed per volt)
+        — to the observation (6 entries in [−1, 1], after the reference action).
     """
 
     def __init__(
@@ -234,16 +241,19 @@ class ResidualActionWrapper(gym.Wrapper):
         scale: float = DEFAULT_SCALE,
         observe_reference: bool = False,
         observe_profile: bool = True,
+        observe_feedforward: bool = False,
     ) -> None:
         super().__init__(env)
         self.scale = check_scale(scale)
         for name, flag in (
             ("observe_reference", observe_reference),
             ("observe_profile", observe_profile),
+            ("observe_feedforward", observe_feedforward),
         ):
             if not isinstance(flag, bool):
                 raise ValueError(f"{name} must be True or False, got {flag!r}")
         self.observe_reference = observe_reference
+        self.observe_feedforward = observe_feedforward
         box = env.action_space
         if not (isinstance(box, spaces.Box) and np.all(box.low == -1) and np.all(box.high == 1)):
             raise ValueError(f"env.action_space must be a Box in [-1, 1], got {box}")
@@ -251,7 +261,7 @@ class ResidualActionWrapper(gym.Wrapper):
         n = int(np.prod(box.shape))
         obs = env.observation_space
         flat = isinstance(obs, spaces.Box) and len(obs.shape) == 1
-        if (observe_reference or not observe_profile) and not flat:
+        if (observe_reference or observe_feedforward or not observe_profile) and not flat:
             raise ValueError(f"observe_reference/observe_profile need a 1-D Box, got {obs}")
         self._keep: np.ndarray | None = None
         """Indices of the env observation the agent sees (``None``: all)."""
@@ -260,7 +270,7 @@ class ResidualActionWrapper(gym.Wrapper):
             self._keep = np.setdiff1d(np.arange(obs.shape[0]), drop)
         if flat:
             keep = self._keep if self._keep is not None else slice(None)
-            extra = n if observe_reference else 0
+            extra = n * (int(observe_reference) + int(observe_feedforward))
             self.observation_space = spaces.Box(
                 np.concatenate([obs.low[keep], -np.ones(extra)]).astype(obs.dtype),
                 np.concatenate([obs.high[keep], np.ones(extra)]).astype(obs.dtype),
@@ -269,6 +279,9 @@ class ResidualActionWrapper(gym.Wrapper):
         self._factory = reference if reference is not None else reference_factory("pid")
         self.reference = self._factory(env)
         """The reference policy (rebuilt when the obstacle height changes)."""
+        self._ff_factory = reference_factory("conventional")
+        self.feedforward = self._ff_factory(env) if observe_feedforward else None
+        """The open-loop policy whose command is observed (``observe_feedforward``)."""
         self._built_for = self._declared_height()
         self._reference_action: np.ndarray | None = None
 
@@ -299,10 +312,14 @@ class ResidualActionWrapper(gym.Wrapper):
         return self._reference_action.copy()
 
     def _observation(self, obs: np.ndarray, ref: np.ndarray) -> np.ndarray:
-        seen = obs if self._keep is None else obs[self._keep]
-        if not self.observe_reference:
-            return seen
-        return np.concatenate([seen, ref.astype(obs.dtype)])
+        """What the agent sees of ``obs`` (the feedforward policy acts on it here)."""
+        parts = [obs if self._keep is None else obs[self._keep]]
+        if self.observe_reference:
+            parts.append(ref.astype(obs.dtype))
+        if self.feedforward is not None:
+            ff, _ = self.feedforward.predict(obs, deterministic=True)
+            parts.append(np.asarray(ff, dtype=obs.dtype).reshape(-1))
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
     # ------------------------------------------------------------------ gymnasium
     def reset(
@@ -314,8 +331,12 @@ class ResidualActionWrapper(gym.Wrapper):
         height = self._declared_height()
         if height != self._built_for:
             self.reference = self._factory(self.env)
+            if self.feedforward is not None:
+                self.feedforward = self._ff_factory(self.env)
             self._built_for = height
         self.reference.reset()
+        if self.feedforward is not None:
+            self.feedforward.reset()
         ref = self._act_reference(obs)
         return self._observation(obs, ref), info
 
@@ -355,6 +376,7 @@ def make_residual_env(
     residual_scale: float = DEFAULT_SCALE,
     observe_reference: bool = False,
     observe_profile: bool = True,
+    observe_feedforward: bool = False,
     reference_policy: str = "pid",
     obstacle_heights: Sequence[float] | None = None,
     metric_reward: Mapping[str, Any] | None = None,
@@ -369,6 +391,7 @@ def make_residual_env(
     :param residual_scale: bound of the correction, in (0, 1] (env action units).
     :param observe_reference: append the reference action to the observation.
     :param observe_profile: keep the terrain profile in the agent's observation.
+    :param observe_feedforward: append the open-loop policy's valve command.
     :param reference_policy: ``"pid"`` (default), ``"conventional"`` or ``"servo"``.
     :param obstacle_heights: step heights (m) the resets cycle through
         (:class:`CycleObstacleHeights`); ``None``: the one ``obstacle_height``.
@@ -393,6 +416,7 @@ def make_residual_env(
             scale=residual_scale,
             observe_reference=observe_reference,
             observe_profile=observe_profile,
+            observe_feedforward=observe_feedforward,
         )
         if objective is not None:
             wrapped = EpisodeMetricReward(wrapped, objective)

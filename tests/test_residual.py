@@ -321,3 +321,38 @@ def test_training_keywords_are_dropped_for_evaluation_and_checked() -> None:
         make_residual_env(obstacle_heights=[0.3, float("nan")])
     with pytest.raises(ValueError, match="observe_profile"):
         make_residual_env(observe_profile="no")
+
+
+def test_observed_feedforward_is_the_open_loop_policys_command() -> None:
+    """observe_feedforward: the last 6 entries are what OpenLoopPolicy, run on the same
+    observations, commands (bit for bit), and steering the residual by them,
+    a = (feedforward − reference) / scale, drives the env with the open loop's command
+    wherever that lies within ±scale of the PID's."""
+    from agents.policies import OpenLoopPolicy
+
+    scale = 0.2
+    env = make_residual_env(
+        obstacle_height=HEIGHT_M, observe_reference=True, observe_feedforward=True,
+        residual_scale=scale, **NOISE,
+    )  # fmt: skip
+    rec = _RecordActions(env.env)  # between the residual wrapper and the base env
+    env.env = rec
+    twin_env = _pid_env()
+    twin = OpenLoopPolicy(twin_env)
+    obs, _ = env.reset(seed=2)
+    full, _ = twin_env.reset(seed=2)
+    inside = 0
+    for _ in range(400):
+        ref, ff = obs[-12:-6], obs[-6:]
+        expected, _ = twin.predict(full)
+        np.testing.assert_array_equal(ff, expected.astype(ff.dtype))
+        a = np.clip((ff.astype(np.float64) - ref) / scale, -1.0, 1.0)
+        obs, *_ = env.step(a)
+        sent = rec.actions[-1]
+        near = np.abs(ff - ref) <= scale
+        np.testing.assert_allclose(sent[near], ff[near], atol=1e-6)
+        inside += int(near.sum())
+        full, *_ = twin_env.step(sent)  # the twin follows the same trajectory
+    assert inside > 0.9 * 400 * 6  # the schedule is mostly within ±2 V of the PID
+    env.close()
+    twin_env.close()

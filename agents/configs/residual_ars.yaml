@@ -11,8 +11,9 @@
 # obstacle_heights: the resets alternate 300 and 411.1 mm, and n_eval_episodes 2 gives
 # every candidate one episode of each. zero_policy: the agent starts as the PID, bit for
 # bit. n_envs: worker processes evaluating the candidates (one per core here).
-# observe_profile false: the agent sees the chassis state and the PID's command, not the
-# 101 terrain heights (54 inputs, 330 weights).
+# observe_profile false: the agent sees the chassis state, the PID's command and the
+# sequence's feedforward command (observe_feedforward: the open-loop schedule's valve
+# voltage), not the 101 terrain heights: 60 inputs, a 6×60 linear map.
 SWCF-Residual-v0:
   n_timesteps: !!float 1.5e6
   policy: LinearPolicy
@@ -30,5 +31,6 @@ SWCF-Residual-v0:
     residual_scale: 0.2
     observe_reference: true
     observe_profile: false
+    observe_feedforward: true
     obstacle_heights: [0.30, 0.4111]
     metric_reward: {}
