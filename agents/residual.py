@@ -20,7 +20,8 @@ The reference policy is stateful (stage machine, PID integrators): it is reset o
 (6 entries in [−1, 1]) to the observation; the observation space grows to match.
 ``observe_profile=False`` drops the terrain-profile entries from the agent's observation;
 ``observe_feedforward=True`` appends the open-loop policy's valve command (the feedforward
-of the same crossing sequence) after it.
+of the same crossing sequence) after it; ``observe_state=False`` leaves only those
+commands.
 
 ``import agents.residual`` registers :data:`RESIDUAL_ENV_ID` (``SWCF-Residual-v0``,
 :func:`make_residual_env` on ``SWCF-v0``), which ``swcf train --env-id SWCF-Residual-v0``
@@ -70,6 +71,7 @@ WRAPPER_KWARGS: tuple[str, ...] = (
     "observe_reference",
     "observe_profile",
     "observe_feedforward",
+    "observe_state",
     "reference_policy",
     "obstacle_heights",
     "metric_reward",
@@ -232,6 +234,8 @@ class ResidualActionWrapper(gym.Wrapper):
         sequence — the open-loop policy's (:class:`agents.policies.OpenLoopPolicy`, the
         paper's "without PID": reference cylinder speed ÷ nominal no-load speed per volt)
         — to the observation (6 entries in [−1, 1], after the reference action).
+    :param observe_state: keep the env's observation; ``False``: the agent sees only the
+        reference action and/or the feedforward command (a policy of the two commands).
     """
 
     def __init__(
@@ -242,6 +246,7 @@ class ResidualActionWrapper(gym.Wrapper):
         observe_reference: bool = False,
         observe_profile: bool = True,
         observe_feedforward: bool = False,
+        observe_state: bool = True,
     ) -> None:
         super().__init__(env)
         self.scale = check_scale(scale)
@@ -249,6 +254,7 @@ class ResidualActionWrapper(gym.Wrapper):
             ("observe_reference", observe_reference),
             ("observe_profile", observe_profile),
             ("observe_feedforward", observe_feedforward),
+            ("observe_state", observe_state),
         ):
             if not isinstance(flag, bool):
                 raise ValueError(f"{name} must be True or False, got {flag!r}")
@@ -261,11 +267,20 @@ class ResidualActionWrapper(gym.Wrapper):
         n = int(np.prod(box.shape))
         obs = env.observation_space
         flat = isinstance(obs, spaces.Box) and len(obs.shape) == 1
-        if (observe_reference or observe_feedforward or not observe_profile) and not flat:
+        if not (observe_state or observe_reference or observe_feedforward):
+            raise ValueError(
+                "observe_state=False needs observe_reference or observe_feedforward "
+                "(the agent would see nothing)"
+            )
+        if (
+            observe_reference or observe_feedforward or not observe_profile or not observe_state
+        ) and not flat:
             raise ValueError(f"observe_reference/observe_profile need a 1-D Box, got {obs}")
         self._keep: np.ndarray | None = None
         """Indices of the env observation the agent sees (``None``: all)."""
-        if not observe_profile:
+        if not observe_state:
+            self._keep = np.arange(0)
+        elif not observe_profile:
             drop = np.arange(obs.shape[0])[env.get_wrapper_attr("observation_layout").profile]
             self._keep = np.setdiff1d(np.arange(obs.shape[0]), drop)
         if flat:
@@ -377,6 +392,7 @@ def make_residual_env(
     observe_reference: bool = False,
     observe_profile: bool = True,
     observe_feedforward: bool = False,
+    observe_state: bool = True,
     reference_policy: str = "pid",
     obstacle_heights: Sequence[float] | None = None,
     metric_reward: Mapping[str, Any] | None = None,
@@ -392,6 +408,7 @@ def make_residual_env(
     :param observe_reference: append the reference action to the observation.
     :param observe_profile: keep the terrain profile in the agent's observation.
     :param observe_feedforward: append the open-loop policy's valve command.
+    :param observe_state: keep the env's own observation (``False``: only the commands).
     :param reference_policy: ``"pid"`` (default), ``"conventional"`` or ``"servo"``.
     :param obstacle_heights: step heights (m) the resets cycle through
         (:class:`CycleObstacleHeights`); ``None``: the one ``obstacle_height``.
@@ -417,6 +434,7 @@ def make_residual_env(
             observe_reference=observe_reference,
             observe_profile=observe_profile,
             observe_feedforward=observe_feedforward,
+            observe_state=observe_state,
         )
         if objective is not None:
             wrapped = EpisodeMetricReward(wrapped, objective)

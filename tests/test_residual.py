@@ -321,6 +321,19 @@ def test_training_keywords_are_dropped_for_evaluation_and_checked() -> None:
         make_residual_env(obstacle_heights=[0.3, float("nan")])
     with pytest.raises(ValueError, match="observe_profile"):
         make_residual_env(observe_profile="no")
+    with pytest.raises(ValueError, match="observe_state=False needs"):
+        make_residual_env(observe_state=False)
+
+
+def test_observe_state_false_leaves_the_two_commands() -> None:
+    env = make_residual_env(
+        obstacle_height=HEIGHT_M, observe_reference=True, observe_feedforward=True,
+        observe_state=False, **NOISE,
+    )  # fmt: skip
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.shape == obs.shape == (12,)
+    np.testing.assert_array_equal(obs[:6], env.reference_action.astype(obs.dtype))
+    env.close()
 
 
 def test_observed_feedforward_is_the_open_loop_policys_command() -> None:
