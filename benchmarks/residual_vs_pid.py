@@ -23,8 +23,9 @@ from agents.policies import PIDPolicy
 from agents.residual import evaluation_kwargs
 from agents.train import read_run_config
 
-METRICS = ("success", "com_fluctuation_mm", "swing_z_deg")
-"""Compared per episode (1, mm, deg)."""
+METRICS = ("success", "com_fluctuation_mm", "swing_z_deg", "swing_x_deg")
+"""Compared per episode (1, mm, deg, deg); the issue's targets are the first three, the
+roll swing is reported beside them."""
 
 
 def compare(run_dir: Path, model_file: str, seeds: int, height_m: float) -> dict[str, Any]:
@@ -44,7 +45,7 @@ def compare(run_dir: Path, model_file: str, seeds: int, height_m: float) -> dict
     for who, res in (("agent", agent), ("pid", pid)):
         eps = res["episodes"]
         out[who] = {m: bootstrap_ci([float(e[m]) for e in eps]) for m in METRICS}
-    for m in METRICS[1:]:
+    for m in METRICS[1:3]:
         out[f"{m}_agent_below_pid"] = bool(out["agent"][m]["hi"] < out["pid"][m]["mean"])
     out["success_at_least_pid"] = bool(
         out["agent"]["success"]["mean"] >= out["pid"]["success"]["mean"]
@@ -58,8 +59,9 @@ def to_markdown(rows: list[dict[str, Any]], run_dir: Path) -> str:
         f"Residual agent `{run_dir}` against the Table 3 PID (same seeds; 95 % BCa intervals).",
         "",
         "| step (mm) | seeds | success agent / PID | CoM fluctuation agent / PID (mm) "
-        "| pitch swing agent / PID (deg) | agent below PID (CoM, pitch) |",
-        "|---|---|---|---|---|---|",
+        "| pitch swing agent / PID (deg) | roll swing agent / PID (deg) "
+        "| agent below PID (CoM, pitch) |",
+        "|---|---|---|---|---|---|---|",
     ]
 
     def cell(ci: dict[str, Any], digits: int) -> str:
@@ -71,7 +73,8 @@ def to_markdown(rows: list[dict[str, Any]], run_dir: Path) -> str:
             f"| {1e3 * r['height_m']:g} | {r['seeds']} | {a['success']['mean']:.2f} / "
             f"{p['success']['mean']:.2f} | {cell(a['com_fluctuation_mm'], 1)} / "
             f"{cell(p['com_fluctuation_mm'], 1)} | {cell(a['swing_z_deg'], 2)} / "
-            f"{cell(p['swing_z_deg'], 2)} | {r['com_fluctuation_mm_agent_below_pid']}, "
+            f"{cell(p['swing_z_deg'], 2)} | {cell(a['swing_x_deg'], 2)} / "
+            f"{cell(p['swing_x_deg'], 2)} | {r['com_fluctuation_mm_agent_below_pid']}, "
             f"{r['swing_z_deg_agent_below_pid']} |"
         )
     return "\n".join(lines) + "\n"

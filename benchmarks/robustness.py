@@ -54,11 +54,13 @@ BASELINES = ("pid", "conventional")
 """Reference policies always in the table (agents.policies names)."""
 
 
-def _policies(runs: list[str]) -> list[tuple[str, Any, str, dict[str, Any]]]:
+def _policies(
+    runs: list[str], baselines: bool = True
+) -> list[tuple[str, Any, str, dict[str, Any]]]:
     """(name, policy or factory, env id, env keywords) of the baselines and ``runs``."""
     out: list[tuple[str, Any, str, dict[str, Any]]] = [
         (n, reference_policy_factory(n), "SWCF-v0", reference_policy_env_kwargs(n))
-        for n in BASELINES
+        for n in (BASELINES if baselines else ())
     ]
     for run in runs:
         loaded = load_model(run)
@@ -66,10 +68,12 @@ def _policies(runs: list[str]) -> list[tuple[str, Any, str, dict[str, Any]]]:
     return out
 
 
-def run(runs: list[str], seeds: int, heights_mm: list[float]) -> list[dict[str, Any]]:
+def run(
+    runs: list[str], seeds: int, heights_mm: list[float], baselines: bool = True
+) -> list[dict[str, Any]]:
     """One row per policy × condition × height: success rate and its BCa interval."""
     rows = []
-    for name, policy, env_id, kwargs in _policies(runs):
+    for name, policy, env_id, kwargs in _policies(runs, baselines):
         for cond, extra in CONDITIONS.items():
             for h in heights_mm:
                 env_kwargs = {**kwargs, **extra, "obstacle_height": h / 1e3}
@@ -119,22 +123,27 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--heights-mm", type=float, nargs="+", default=[300.0, 411.1],
                     help="step heights, mm")  # fmt: skip
     ap.add_argument("--out", type=Path, default=Path("docs/benchmark"), help="output folder")
+    ap.add_argument("--name", default="robustness", help="file name of the outputs (no suffix)")
+    ap.add_argument("--no-baselines", action="store_true", help="only the given runs")
     args = ap.parse_args(argv)
     if args.seeds < 2:
         ap.error(f"--seeds must be ≥ 2 (an interval needs two values), got {args.seeds}")
-    rows = run(args.runs, args.seeds, args.heights_mm)
+    if args.no_baselines and not args.runs:
+        ap.error("--no-baselines needs at least one run")
+    rows = run(args.runs, args.seeds, args.heights_mm, baselines=not args.no_baselines)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "robustness.json").write_text(json.dumps(rows, indent=2) + "\n")
+    (args.out / f"{args.name}.json").write_text(json.dumps(rows, indent=2) + "\n")
     md = to_markdown(rows)
-    (args.out / "robustness.md").write_text(
+    flags = " --no-baselines" if args.no_baselines else ""
+    (args.out / f"{args.name}.md").write_text(
         "Success (%) with 95 % BCa intervals over seeds 0…N−1 "
         f"({args.seeds} per cell): `python -m benchmarks.robustness "
         + " ".join(args.runs)
-        + f" --seeds {args.seeds}`.\n\n"
+        + f" --seeds {args.seeds}{flags}`.\n\n"
         + md
     )
     print(md)
-    print(f"wrote {args.out / 'robustness.md'}")
+    print(f"wrote {args.out / (args.name + '.md')}")
     return 0
 
 
