@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from train_cli import default_sigint
 
 import swcf_env  # noqa: F401  (registers the envs)
 from swcf_env.coupling import compiled_callback
@@ -387,6 +388,7 @@ def test_sigint_leaves_a_loadable_checkpoint_and_resume_continues(tmp_path: Path
     proc = subprocess.Popen(
         [sys.executable, "-m", "agents.cli", *args], cwd=ROOT, env=env,
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        preexec_fn=default_sigint,
     )  # fmt: skip
     lines: list[str] = []
     try:

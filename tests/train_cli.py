@@ -10,6 +10,15 @@ import time
 from pathlib import Path
 
 
+def default_sigint() -> None:
+    """``preexec_fn`` of a child that is to be Ctrl-C'd: SIGINT back to its default.
+
+    A process started in the background by a non-interactive shell (``nohup … &``, some
+    CI runners) inherits SIGINT ignored, and Python installs no KeyboardInterrupt handler
+    for an ignored SIGINT: the child would never see the test's Ctrl-C."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def interrupt_training(
     algo: str, env_id: str, config: Path, out: Path, after_s: float
 ) -> tuple[subprocess.CompletedProcess, float]:
@@ -23,7 +32,7 @@ def interrupt_training(
            "--config", str(config), "--out", str(out), "--eval-freq", "0",
            "--save-freq", "0", "--verbose", "0", "--no-progress-bar"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
+                            start_new_session=True, preexec_fn=default_sigint)  # fmt: skip
     deadline = time.monotonic() + 120
     while not (out / "config.yaml").is_file() and time.monotonic() < deadline:
         time.sleep(0.2)
