@@ -296,6 +296,26 @@ def loop_overhead_us(backend: str, seconds: float, n_sub: int = 200) -> float:
     return (statistics.median(t_loop) - statistics.median(t_raw)) / n_sub * 1e6
 
 
+def timed_episode(
+    env: gym.Env, obs: np.ndarray, act: Callable[[np.ndarray], Any]
+) -> tuple[float, float, int, dict[str, Any]]:
+    """Step ``env`` from ``obs`` with ``act(obs) -> action`` until the episode ends.
+
+    :returns: wall time of the episode (s), the part spent in ``act`` (s), the control
+        steps, and the last step's ``info``.
+    """
+    t_pol, n = 0.0, 0
+    t0 = time.perf_counter()
+    while True:
+        ta = time.perf_counter()
+        action = act(obs)
+        t_pol += time.perf_counter() - ta
+        obs, _, term, trunc, info = env.step(action)
+        n += 1
+        if term or trunc:
+            return time.perf_counter() - t0, t_pol, n, info
+
+
 def pid_episode(max_repeats: int, **extra_kwargs: Any) -> dict[str, Any]:
     """Wall time of one 11 s PID crossing of the 300 mm step (``agents.policies``), env
     keywords of the policy plus ``extra_kwargs``.
@@ -327,21 +347,14 @@ def pid_episode(max_repeats: int, **extra_kwargs: Any) -> dict[str, Any]:
         target = obs[layout.leg_angles].copy()
         if policy is not None:
             policy.reset()
-        t_pol = 0.0
-        n = 0
-        t0 = time.perf_counter()
-        while True:
-            ta = time.perf_counter()
+
+        def act(o: np.ndarray, target: np.ndarray = target) -> Any:
             if policy is not None:
-                action, _ = policy.predict(obs)
-            else:  # stand-in: per-step P controller on the leg angles
-                action = np.clip(5.0 * (target - obs[layout.leg_angles]), -1.0, 1.0)
-            t_pol += time.perf_counter() - ta
-            obs, _, term, trunc, info = env.step(action)
-            n += 1
-            if term or trunc:
-                break
-        wall = time.perf_counter() - t0
+                return policy.predict(o)[0]
+            # stand-in: per-step P controller on the leg angles
+            return np.clip(5.0 * (target - o[layout.leg_angles]), -1.0, 1.0)
+
+        wall, t_pol, n, info = timed_episode(env, obs, act)
         floor = replay()
         walls.append(wall)
         floors.append(floor)

@@ -117,21 +117,13 @@ def pid(repeats: int) -> dict[str, Any]:
     m = u.model
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
+    from benchmarks.run import timed_episode  # here: --compare's parent runs by path
+
     def episode(log: list[np.ndarray] | None) -> tuple[float, float, int, bool]:
         obs, _ = env.reset(seed=0)
         policy.reset()
         u.physics.ctrl_log = log
-        t_pol, n = 0.0, 0
-        t0 = time.perf_counter()
-        while True:
-            ta = time.perf_counter()
-            action, _ = policy.predict(obs)
-            t_pol += time.perf_counter() - ta
-            obs, _, term, trunc, info = env.step(action)
-            n += 1
-            if term or trunc:
-                break
-        wall = time.perf_counter() - t0
+        wall, t_pol, n, info = timed_episode(env, obs, lambda o: policy.predict(o)[0])
         u.physics.ctrl_log = None
         return wall, t_pol, n, bool((info.get("episode_metrics") or {}).get("success"))
 
