@@ -269,8 +269,8 @@ def reference_policy_factory(name: str) -> Callable[[gym.Env], Any]:
 
 # --------------------------------------------------------------------------- rollouts
 def _resolve_policy(policy: Policy, env: gym.Env) -> Any:
-    if hasattr(policy, "predict"):
-        return policy
+    if hasattr(policy, "predict") and not isinstance(policy, type):
+        return policy  # an instance; a class is a factory env -> policy
     if callable(policy):
         built = policy(env)
         if not hasattr(built, "predict"):

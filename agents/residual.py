@@ -23,6 +23,12 @@ The reference policy is stateful (stage machine, PID integrators): it is reset o
 of the same crossing sequence) after it; ``observe_state=False`` leaves only those
 commands.
 
+``prior_gain=k`` moves the correction's zero to a fixed blend towards that feedforward:
+the env gets ``clip(reference + scale·clip(p + a, −1, 1), −1, 1)`` with the prior
+``p = clip(k·(feedforward − reference), −1, 1)``, so the correction stays within ±scale
+and ``a = 0`` is the blend (``k = 1/scale``: the feedforward wherever it lies within
+±scale of the reference).  ``k = 0`` (default) is the plain residual.
+
 ``import agents.residual`` registers :data:`RESIDUAL_ENV_ID` (``SWCF-Residual-v0``,
 :func:`make_residual_env` on ``SWCF-v0``), which ``swcf train --env-id SWCF-Residual-v0``
 and the shipped ``agents/configs/residual_ppo.yaml`` use.
@@ -72,6 +78,7 @@ WRAPPER_KWARGS: tuple[str, ...] = (
     "observe_profile",
     "observe_feedforward",
     "observe_state",
+    "prior_gain",
     "reference_policy",
     "obstacle_heights",
     "metric_reward",
@@ -236,6 +243,8 @@ class ResidualActionWrapper(gym.Wrapper):
         — to the observation (6 entries in [−1, 1], after the reference action).
     :param observe_state: keep the env's observation; ``False``: the agent sees only the
         reference action and/or the feedforward command (a policy of the two commands).
+    :param prior_gain: ``k`` ≥ 0 of the prior ``clip(k·(feedforward − reference), −1, 1)``
+        added to the agent's action (module docstring); 0: none.
     """
 
     def __init__(
@@ -247,9 +256,11 @@ class ResidualActionWrapper(gym.Wrapper):
         observe_profile: bool = True,
         observe_feedforward: bool = False,
         observe_state: bool = True,
+        prior_gain: float = 0.0,
     ) -> None:
         super().__init__(env)
         self.scale = check_scale(scale)
+        self.prior_gain = check_prior_gain(prior_gain)
         for name, flag in (
             ("observe_reference", observe_reference),
             ("observe_profile", observe_profile),
@@ -295,10 +306,13 @@ class ResidualActionWrapper(gym.Wrapper):
         self.reference = self._factory(env)
         """The reference policy (rebuilt when the obstacle height changes)."""
         self._ff_factory = reference_factory("conventional")
-        self.feedforward = self._ff_factory(env) if observe_feedforward else None
-        """The open-loop policy whose command is observed (``observe_feedforward``)."""
+        need_ff = observe_feedforward or self.prior_gain > 0
+        self.feedforward = self._ff_factory(env) if need_ff else None
+        """The open-loop policy whose command is observed (``observe_feedforward``) or
+        blended in (``prior_gain``)."""
         self._built_for = self._declared_height()
         self._reference_action: np.ndarray | None = None
+        self._feedforward_action: np.ndarray | None = None
 
     # ------------------------------------------------------------------ reference
     def _declared_height(self) -> float | None:
@@ -333,8 +347,20 @@ class ResidualActionWrapper(gym.Wrapper):
             parts.append(ref.astype(obs.dtype))
         if self.feedforward is not None:
             ff, _ = self.feedforward.predict(obs, deterministic=True)
-            parts.append(np.asarray(ff, dtype=obs.dtype).reshape(-1))
+            self._feedforward_action = np.asarray(ff, dtype=np.float64).reshape(ref.shape)
+            if self.observe_feedforward:
+                parts.append(self._feedforward_action.reshape(-1).astype(obs.dtype))
         return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+    def prior(self) -> np.ndarray:
+        """The prior ``clip(prior_gain·(feedforward − reference), −1, 1)`` for the current
+        observation (agent action units; zeros when ``prior_gain`` is 0)."""
+        if self._reference_action is None:
+            raise gym.error.ResetNeeded("call reset() before reading the prior")
+        if self.prior_gain == 0.0 or self._feedforward_action is None:
+            return np.zeros_like(self._reference_action)
+        diff = self._feedforward_action - self._reference_action
+        return np.clip(self.prior_gain * diff, -1.0, 1.0)
 
     # ------------------------------------------------------------------ gymnasium
     def reset(
@@ -356,12 +382,14 @@ class ResidualActionWrapper(gym.Wrapper):
         return self._observation(obs, ref), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Env step with ``clip(reference + scale·clip(a, −1, 1), −1, 1)``; the reference
-        then acts on the new observation."""
+        """Env step with ``clip(reference + scale·clip(prior + a, −1, 1), −1, 1)`` (prior
+        0 unless ``prior_gain``); the reference then acts on the new observation."""
         if self._reference_action is None:
             raise gym.error.ResetNeeded("call reset() before step()")
         a, _ = check_action(action, self.action_space.shape)  # finite, shape, clipped
         ref = self._reference_action
+        if self.prior_gain > 0.0:
+            a = np.clip(self.prior() + a, -1.0, 1.0)
         env_action = np.clip(ref + self.scale * a, -1.0, 1.0)
         obs, reward, terminated, truncated, info = self.env.step(env_action)
         info = dict(info)
@@ -369,6 +397,34 @@ class ResidualActionWrapper(gym.Wrapper):
         info["env_action"] = env_action
         ref = self._act_reference(obs)
         return self._observation(obs, ref), reward, terminated, truncated, info
+
+
+class ZeroResidual:
+    """The residual agent that adds nothing (``a = 0``, SB3's ``predict``): the episode is
+    the reference policy's, or with ``prior_gain`` the prior's blend."""
+
+    def __init__(self, env: gym.Env) -> None:
+        self.shape = env.action_space.shape
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """Zeros of the action space's shape (batched when the observation is)."""
+        zeros = np.zeros(self.shape, dtype=np.float32)
+        return (zeros[None] if np.ndim(observation) == 2 else zeros), state
+
+
+def check_prior_gain(gain: float) -> float:
+    """``gain`` as a float; a ``ValueError`` naming ``prior_gain`` unless it is a finite
+    real number ≥ 0."""
+    ok = isinstance(gain, int | float | np.floating | np.integer) and not isinstance(gain, bool)
+    if not (ok and math.isfinite(float(gain)) and float(gain) >= 0.0):
+        raise ValueError(f"prior_gain must be a finite number ≥ 0, got {gain!r}")
+    return float(gain)
 
 
 def reference_factory(name: str) -> Callable[[gym.Env], Any]:
@@ -393,6 +449,7 @@ def make_residual_env(
     observe_profile: bool = True,
     observe_feedforward: bool = False,
     observe_state: bool = True,
+    prior_gain: float = 0.0,
     reference_policy: str = "pid",
     obstacle_heights: Sequence[float] | None = None,
     metric_reward: Mapping[str, Any] | None = None,
@@ -409,6 +466,8 @@ def make_residual_env(
     :param observe_profile: keep the terrain profile in the agent's observation.
     :param observe_feedforward: append the open-loop policy's valve command.
     :param observe_state: keep the env's own observation (``False``: only the commands).
+    :param prior_gain: blend gain towards the feedforward that ``a = 0`` means (≥ 0; 0:
+        the plain residual).
     :param reference_policy: ``"pid"`` (default), ``"conventional"`` or ``"servo"``.
     :param obstacle_heights: step heights (m) the resets cycle through
         (:class:`CycleObstacleHeights`); ``None``: the one ``obstacle_height``.
@@ -418,6 +477,7 @@ def make_residual_env(
     :param env_kwargs: ``gym.make`` keywords of the base env (``obstacle_height`` in m, …).
     """
     check_scale(residual_scale, "residual_scale")
+    check_prior_gain(prior_gain)
     factory = reference_factory(reference_policy)
     objective = metric_objective(metric_reward) if metric_reward is not None else None
     cls = REFERENCES[reference_policy][0]
@@ -435,6 +495,7 @@ def make_residual_env(
             observe_profile=observe_profile,
             observe_feedforward=observe_feedforward,
             observe_state=observe_state,
+            prior_gain=prior_gain,
         )
         if objective is not None:
             wrapped = EpisodeMetricReward(wrapped, objective)

@@ -25,16 +25,14 @@ KEYS = ("success", "com_fluctuation_mm", "swing_z_deg", "swing_x_deg")
 
 
 def blend_episode(height_m: float, gain: float, seed: int) -> dict[str, float]:
-    """One episode of the fixed residual ``clip(gain·(feedforward − PID), −1, 1)``."""
-    env = make_residual_env(
-        obstacle_height=height_m, observe_reference=True, observe_feedforward=True,
-        observe_state=False,
-    )  # fmt: skip
+    """One episode of the fixed residual ``clip(gain·(feedforward − PID), −1, 1)``: the
+    residual env's prior (``prior_gain``) with the agent's action held at zero."""
+    env = make_residual_env(obstacle_height=height_m, prior_gain=gain)
     try:
-        obs, _ = env.reset(seed=seed)
+        env.reset(seed=seed)
+        zero = np.zeros(env.action_space.shape)
         while True:
-            a = np.clip(gain * (obs[6:] - obs[:6]), -1.0, 1.0)
-            obs, _, terminated, truncated, info = env.step(a)
+            _, _, terminated, truncated, info = env.step(zero)
             if terminated or truncated:
                 m = info["episode_metrics"]
                 return {k: float(m[k]) for k in KEYS}

@@ -2,10 +2,13 @@
 item 4).
 
 Usage: ``python -m benchmarks.forest_courses [--seeds 20] [--policies pid conventional]
-[--models pretrained:ppo] [--out docs/benchmark]``; each policy runs the courses of seeds
-0…N−1 (a new course per seed), and the command writes ``forest_courses.json``, ``.md``
-(success rate with its 95 % BCa interval, mean CoM fluctuation, per-seed success) and
-``forest_courses.png`` (which course each policy crossed).  About 5 s per episode.
+[--models pretrained:ppo] [--priors 5] [--out docs/benchmark]``; each policy runs the
+courses of seeds 0…N−1 (a new course per seed), and the command writes
+``forest_courses.json``, ``.md`` (success rate with its 95 % BCa interval, mean CoM
+fluctuation, per-seed success) and ``forest_courses.png`` (which course each policy
+crossed).  A residual run (``SWCF-Residual-v0``) runs over the forest env
+(``base_env_id``) with its own evaluation keywords; ``--priors K`` adds the fixed residual
+of prior gain ``K`` (:class:`agents.residual.ZeroResidual`).  About 5 s per episode.
 """
 
 from __future__ import annotations
@@ -18,18 +21,34 @@ from typing import Any
 from agents.benchmark import bootstrap_ci
 from agents.evaluate import evaluate_policy_episodes, load_model, reference_policy_factory
 from agents.policies import PIDPolicy
+from agents.residual import RESIDUAL_ENV_ID, ZeroResidual, check_prior_gain, evaluation_kwargs
 
 ENV_ID = "SWCF-Forest-v1"
 
 
+PRIOR_PREFIX = "prior:"
+"""``prior:K`` names the fixed residual of prior gain ``K``."""
+
+
 def run(name: str, seeds: int) -> dict[str, Any]:
-    """One policy (a reference-policy name or a model folder) on ``seeds`` courses."""
+    """One policy (a reference-policy name, ``prior:K`` or a model folder) on ``seeds``
+    courses."""
     if name in ("pid", "conventional", "pid_capped"):
         res = evaluate_policy_episodes(
             reference_policy_factory(name), ENV_ID, dict(PIDPolicy.env_kwargs), episodes=seeds
         )
+    elif name.startswith(PRIOR_PREFIX):
+        gain = check_prior_gain(float(name[len(PRIOR_PREFIX) :]))
+        kwargs = {"base_env_id": ENV_ID, "prior_gain": gain}
+        res = evaluate_policy_episodes(ZeroResidual, RESIDUAL_ENV_ID, kwargs, episodes=seeds)
     else:
-        res = evaluate_policy_episodes(load_model(name), ENV_ID, {}, episodes=seeds)
+        model = load_model(name)
+        if model.env_id == RESIDUAL_ENV_ID:  # the residual over the forest env
+            kwargs = {**evaluation_kwargs(model.env_kwargs), "base_env_id": ENV_ID}
+            kwargs.pop("obstacle_height", None)  # the course sets its obstacles
+            res = evaluate_policy_episodes(model, RESIDUAL_ENV_ID, kwargs, episodes=seeds)
+        else:
+            res = evaluate_policy_episodes(model, ENV_ID, {}, episodes=seeds)
     eps = res["episodes"]
     return {
         "policy": name,
@@ -93,11 +112,18 @@ def main(argv: list[str] | None = None) -> int:
                     help="reference policies")  # fmt: skip
     ap.add_argument("--models", nargs="*", default=["pretrained:ppo"],
                     help="run folders of swcf train (or pretrained:ALGO)")  # fmt: skip
+    ap.add_argument("--priors", nargs="*", type=float, default=[],
+                    help="prior gains K of fixed residuals (agents/residual.py)")  # fmt: skip
     ap.add_argument("--out", type=Path, default=Path("out/forest"), help="output folder")
     args = ap.parse_args(argv)
     if args.seeds < 2:
         ap.error(f"--seeds must be ≥ 2 (an interval needs two values), got {args.seeds}")
-    names = list(args.policies) + list(args.models)
+    for k in args.priors:
+        try:
+            check_prior_gain(k)
+        except ValueError as exc:
+            ap.error(f"--priors: {exc}")
+    names = list(args.policies) + list(args.models) + [f"{PRIOR_PREFIX}{k:g}" for k in args.priors]
     if not names:
         ap.error("give at least one of --policies, --models")
     rows = []

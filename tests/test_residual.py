@@ -369,3 +369,80 @@ def test_observed_feedforward_is_the_open_loop_policys_command() -> None:
     assert inside > 0.9 * 400 * 6  # the schedule is mostly within ±2 V of the PID
     env.close()
     twin_env.close()
+
+
+def test_prior_gain_moves_the_zero_action_to_the_blend_and_keeps_the_bound() -> None:
+    """prior_gain k: the env gets clip(ref + scale·clip(p + a, −1, 1), −1, 1) with
+    p = clip(k·(feedforward − ref), −1, 1), feedforward and ref as observed (float32);
+    the correction never exceeds scale; the prior alone does not widen the observation."""
+    scale, k = 0.2, 2.5
+    env = make_residual_env(
+        obstacle_height=HEIGHT_M, observe_reference=True, observe_feedforward=True,
+        residual_scale=scale, prior_gain=k, **NOISE,
+    )  # fmt: skip
+    rec = _RecordActions(env.env)
+    env.env = rec
+    rng = np.random.default_rng(0)
+    obs, _ = env.reset(seed=1)
+    moved = 0
+    for i in range(300):
+        ref, ff = obs[-12:-6].astype(np.float64), obs[-6:].astype(np.float64)
+        a = np.zeros(6) if i < 150 else rng.uniform(-0.5, 0.5, 6)
+        prior = np.clip(k * (ff - ref), -1.0, 1.0)
+        expected = np.clip(ref + scale * np.clip(prior + a, -1.0, 1.0), -1.0, 1.0)
+        obs, _, terminated, truncated, info = env.step(a)
+        np.testing.assert_allclose(rec.actions[-1], expected, atol=1e-6)
+        assert np.all(np.abs(info["env_action"] - info["reference_action"]) <= scale + 1e-12)
+        moved += int(np.sum(np.abs(prior) > 1e-3))
+        assert not (terminated or truncated)
+    assert moved > 300  # the prior is not zero for most of the sequence
+    env.close()
+    plain = make_residual_env(obstacle_height=HEIGHT_M, prior_gain=k, **NOISE)
+    assert plain.observation_space.shape == _pid_env().observation_space.shape
+    plain.close()
+    for bad in (-1.0, float("nan"), "5", True):
+        with pytest.raises(ValueError, match="prior_gain"):
+            make_residual_env(prior_gain=bad)
+
+
+def test_zero_residual_class_is_a_policy_factory_and_k0_gives_the_pid() -> None:
+    """evaluate_policy_episodes takes the class ZeroResidual as a factory env -> policy;
+    with prior_gain 0 its short episode is the PID's, return for return."""
+    from agents.evaluate import reference_policy_factory
+    from agents.residual import ZeroResidual
+
+    kw = {"obstacle_height": HEIGHT_M, "max_episode_steps": 60, **NOISE}
+    zero = evaluate_policy_episodes(ZeroResidual, RESIDUAL_ENV_ID, kw, episodes=1, seed=4)
+    pid = evaluate_policy_episodes(
+        reference_policy_factory("pid"), "SWCF-v0", {**kw, **PIDPolicy.env_kwargs},
+        episodes=1, seed=4,
+    )  # fmt: skip
+    [a], [b] = zero["episodes"], pid["episodes"]
+    assert a["length"] == b["length"] == 60
+    assert a["return"] == b["return"] != 0.0
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        ([], "either RUN_DIR or --prior-gain"),
+        (["--prior-gain", "-1", "--out", "x"], "prior_gain"),
+        (["--prior-gain", "5"], "--prior-gain needs --out"),
+    ],
+)
+def test_residual_vs_pid_cli_rejects_bad_arguments(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from benchmarks.residual_vs_pid import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_forest_courses_cli_rejects_a_negative_prior(capsys: pytest.CaptureFixture[str]) -> None:
+    from benchmarks.forest_courses import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--priors", "-1"])
+    assert exc.value.code == 2 and "prior_gain" in capsys.readouterr().err
