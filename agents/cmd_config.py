@@ -25,8 +25,9 @@ def run(args: argparse.Namespace) -> int:
     """Print, write or list; 2 on an unknown name or an unwritable ``--out``."""
     configs = shipped_configs()
     if args.name is None:
+        width = max(map(len, configs), default=0) + 2
         for name, path in configs.items():
-            print(f"{name:<16} {path}")
+            print(f"{name:<{width}}{path}")
         return 0
     if args.name not in configs:
         print(f"swcf config: no config {args.name!r}; shipped: {sorted(configs)}", file=sys.stderr)

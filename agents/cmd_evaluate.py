@@ -80,11 +80,10 @@ def evaluate_from_args(args: argparse.Namespace) -> dict[str, Any]:
     if args.model is not None:
         policy: Any = load_model(args.model, trust=args.trust)
         env_id = args.env_id or policy.env_id
-        env_kwargs = {**policy.env_kwargs, **overrides}
-        if "obstacle_height" in overrides:  # one declared step: no training height cycle
-            from agents.residual import evaluation_kwargs
+        from agents.residual import evaluation_kwargs
 
-            env_kwargs = {**evaluation_kwargs(policy.env_kwargs), **overrides}
+        # without the run's training aids (height cycle, metric reward, reset noise)
+        env_kwargs = {**evaluation_kwargs(policy.env_kwargs), **overrides}
         if env_id != policy.env_id and env_id in ENV_IDS:
             # the model's own keywords of the other terrain (e.g. a step height) do not apply
             for n in other_terrain_keywords(policy.env_kwargs, ENV_IDS[env_id]):

@@ -40,7 +40,8 @@ Two training aids, keywords of :func:`make_residual_env` (not of the base env):
 * ``metric_reward={…}`` — :class:`EpisodeMetricReward`: the reward is 0 on every step but
   the last, which pays the episode's score on the paper's metrics
   (:class:`MetricObjective`: success bonus − CoM fluctuation − frame swings).  Meant for
-  whole-episode learners (ARS); an evaluation drops both (:func:`evaluation_kwargs`).
+  whole-episode learners (ARS); an evaluation drops both, and a run's
+  ``reset_noise_scale`` (:func:`evaluation_kwargs`).
 
 ``info`` gains ``reference_action`` (the reference policy's action for the step) and
 ``env_action`` (what the env was given), both in the env's action units.  The base env
@@ -85,14 +86,16 @@ WRAPPER_KWARGS: tuple[str, ...] = (
 )
 """Keywords of :func:`make_residual_env` that are not the base env's."""
 
-TRAINING_KWARGS: tuple[str, ...] = ("obstacle_heights", "metric_reward")
-"""Keywords of :func:`make_residual_env` that shape training only; an evaluation at a
-given step height drops them (:func:`evaluation_kwargs`)."""
+TRAINING_KWARGS: tuple[str, ...] = ("obstacle_heights", "metric_reward", "reset_noise_scale")
+"""Env keywords of a run that shape training only (the residual env's height cycle and
+metric reward, and the reset noise: a run may train on noise-free episodes); an
+evaluation drops them (:func:`evaluation_kwargs`) and runs at the env's default reset
+noise, so that its seeds differ."""
 
 
 def evaluation_kwargs(env_kwargs: dict[str, Any] | None) -> dict[str, Any]:
     """``env_kwargs`` of a run without its :data:`TRAINING_KWARGS` (height cycle, metric
-    reward): the env an evaluation at one declared height builds."""
+    reward, reset noise): the env an evaluation builds."""
     return {k: v for k, v in dict(env_kwargs or {}).items() if k not in TRAINING_KWARGS}
 
 

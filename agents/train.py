@@ -982,7 +982,8 @@ def _ars_worker_env(
 
 def _ars_workers(config: TrainConfig, seed: int, model: BaseAlgorithm) -> Any:
     """sb3-contrib's ``AsyncEval`` with ``config.n_envs`` worker processes (seeds
-    ``seed+1 …``), each evaluating ARS candidates on its own env."""
+    ``seed+1 …``), each evaluating ARS candidates on its own env, on the model's
+    ``n_eval_episodes`` episodes per candidate (``AsyncEval`` defaults to one)."""
     from sb3_contrib.common.vec_env import AsyncEval
 
     normalize = dict(config.normalize_kwargs) if config.normalize else None
@@ -992,7 +993,7 @@ def _ars_workers(config: TrainConfig, seed: int, model: BaseAlgorithm) -> Any:
         )
         for i in range(config.n_envs)
     ]
-    return AsyncEval(fns, model.policy)
+    return AsyncEval(fns, model.policy, n_eval_episodes=model.n_eval_episodes)
 
 
 def close_async_eval(async_eval: Any, join_s: float = 5.0) -> None:

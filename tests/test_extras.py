@@ -87,8 +87,10 @@ def test_sb3_vec_video_recorder(tmp_path: Path) -> None:
 
 def test_ars_residual_trains_with_workers_and_loads_without_unpickling(tmp_path: Path) -> None:
     """``swcf train --algo ars`` (sb3-contrib, the train extra) on the residual env with
-    two evaluation workers: the weights move off the zero policy (the PID), and the run
-    loads without unpickling with the trained parameters as ARS's weight vector."""
+    two evaluation workers, which score each candidate on n_eval_episodes episodes (4
+    candidates × 2 episodes × 50 steps an iteration): the weights move off the zero
+    policy (the PID), and the run loads without unpickling with the trained parameters
+    as ARS's weight vector."""
     import torch
     import yaml
 
@@ -97,13 +99,14 @@ def test_ars_residual_trains_with_workers_and_loads_without_unpickling(tmp_path:
 
     doc = yaml.safe_load((CONFIG_DIR / "residual_ars.yaml").read_text())
     block = doc["SWCF-Residual-v0"]
-    block.update(n_timesteps=1200, n_envs=2, n_delta=2, n_top=1)
+    block.update(n_timesteps=1000, n_envs=2, n_delta=2, n_top=1, n_eval_episodes=2)
     # the metric reward is paid at the env's own 11-s end, which 50-step episodes never reach
     del block["env_kwargs"]["metric_reward"]
     block["env_kwargs"]["max_episode_steps"] = 50
     (tmp_path / "ars.yaml").write_text(yaml.safe_dump(doc))
     cfg = load_config(tmp_path / "ars.yaml", "ars", "SWCF-Residual-v0")
     result = train(cfg, tmp_path / "run", eval_freq=0, save_freq=0, progress_bar=False, verbose=0)
+    assert result.num_timesteps == 1200  # 3 iterations of 400 steps (one episode: 5 of 200)
     trained = torch.nn.utils.parameters_to_vector(result.model.policy.parameters()).detach()
     assert float(trained.abs().max()) > 0.0  # moved off the zero policy
     loaded = load_model(tmp_path / "run")
@@ -134,3 +137,31 @@ def test_ars_ctrl_c_to_the_process_group_saves_and_exits_130(tmp_path: Path) -> 
     assert "Traceback" not in stderr, stderr[-3000:]
     assert "interrupted at" in stdout
     assert (out / "model.zip").is_file() and (out / "vecnormalize.npz").is_file()
+
+
+def test_shipped_residual_ars_is_checked_loads_and_beats_its_open_loop_start() -> None:
+    """agents/pretrained/ars: its manifest lists the loaded files with their SHA-256
+    (hashlib, independently); it loads by name, and at 300 mm (seed 0, default reset
+    noise) it crosses with a CoM fluctuation below 60 mm, where its a = 0 start (the open
+    loop) gives 129.9 mm and the PID 166.7 (seeds 0–19): a loader that lost the weights
+    fails this."""
+    import hashlib
+
+    from agents.evaluate import evaluate_policy_episodes, load_model
+    from agents.residual import evaluation_kwargs
+    from agents.safe_load import MANIFEST_FILE, pretrained_dir
+
+    folder = pretrained_dir("ars")
+    listed = dict(
+        reversed(line.split("  ", 1)) for line in (folder / MANIFEST_FILE).read_text().splitlines()
+    )
+    for name in ("model.zip", "config.yaml"):
+        assert listed[name] == hashlib.sha256((folder / name).read_bytes()).hexdigest()
+    text = (folder / "README.md").read_text(encoding="utf-8")
+    assert "swcf train --algo ars" in text and "--seed 0" in text and "pretrained:ars" in text
+    loaded = load_model("pretrained:ars")
+    assert loaded.algo == "ars" and float(loaded.model.weights.abs().max()) > 0.01
+    kwargs = {**evaluation_kwargs(loaded.env_kwargs), "obstacle_height": 0.30}
+    assert "reset_noise_scale" not in kwargs  # evaluated at the env's default noise
+    [ep] = evaluate_policy_episodes(loaded, loaded.env_id, kwargs, episodes=1)["episodes"]
+    assert ep["success"] and ep["com_fluctuation_mm"] < 60.0

@@ -50,7 +50,7 @@ def test_a_modified_shipped_file_is_refused(tmp_path: Path) -> None:
 
 
 def test_unknown_pretrained_name_lists_the_shipped_ones() -> None:
-    with pytest.raises(ValueError, match=r"no pretrained agent 'sac'.*\['ppo'\]"):
+    with pytest.raises(ValueError, match=r"no pretrained agent 'sac'.*\['ars', 'ppo'\]"):
         load_model("pretrained:sac")
 
 

@@ -309,7 +309,8 @@ def test_observe_profile_false_drops_only_the_terrain_profile() -> None:
 def test_training_keywords_are_dropped_for_evaluation_and_checked() -> None:
     from agents.residual import evaluation_kwargs
 
-    kw = {"obstacle_height": 0.3, "obstacle_heights": [0.3, 0.4], "metric_reward": {}}
+    kw = {"obstacle_height": 0.3, "obstacle_heights": [0.3, 0.4], "metric_reward": {},
+          "reset_noise_scale": 0.0}  # fmt: skip
     assert evaluation_kwargs(kw) == {"obstacle_height": 0.3}
     with pytest.raises(ValueError, match="metric_reward keys"):
         make_residual_env(metric_reward={"per_com": 1.0})

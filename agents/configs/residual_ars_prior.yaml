@@ -1,24 +1,24 @@
-# A residual ARS agent over the PID crossing sequence that starts from a fixed blend of the
-# PID and the feedforward (rl_zoo3 format; sb3-contrib's ARS, the `train` extra).
+# A residual ARS agent over the PID crossing sequence that starts from the open loop
+# (rl_zoo3 format; sb3-contrib's ARS, the `train` extra). The shipped agent
+# (agents/pretrained/ars/) was trained with this file.
 # env action = clip(PID + 0.2·clip(p + a, −1, 1), −1, 1) with the prior
-# p = clip(5·(feedforward − PID), −1, 1) (agents/residual.py, prior_gain): a = 0 is the
-# feedforward wherever it lies within ±2 V of the PID's command, which crosses both steps
-# (python -m benchmarks.feedforward_blend). The agent sees the two commands (PID's and
-# feedforward's), not the chassis state; linear policy with a bias, 6×12 + 6 weights.
-# A copy to edit: swcf config residual_ars_prior.
+# p = clip(5·(feedforward − PID), −1, 1) (agents/residual.py, prior_gain): at a = 0 the env
+# gets the feedforward (the open-loop policy's command) wherever it lies within ±2 V of the
+# PID's; at 300 mm that is everywhere: a = 0 is the open-loop baseline's episode. The
+# agent sees the two commands (PID's and feedforward's), not the chassis state; linear
+# policy with a bias, 6×12 + 6 weights, zero at the start (zero_policy).
+#   swcf config residual_ars_prior > residual_ars_prior.yaml
 #   swcf train --algo ars --config residual_ars_prior.yaml --env-id SWCF-Residual-v0 \
-#     --out runs/residual_ars_prior --eval-freq 70400 --eval-episodes 2
-# Both steps are trained: the resets alternate 300 and 411.1 mm, and every candidate is
-# scored on the same two episodes (one at each height, no reset noise, so the candidates'
-# scores differ by their weights alone) by the episode's metric score, paid at its end
-# (metric_reward: 1000·success − CoM fluctuation (mm) − 5·pitch swing (deg) − 5·roll
-# swing (deg)). zero_policy: the agent starts as the blend, bit for bit. No observation
+#     --seed 0 --out runs/residual_ars_prior --eval-freq 70400 --eval-episodes 2
+# Every candidate is scored on one 300 mm episode without reset noise (the same episode
+# for all, so candidates differ by their weights alone) by the episode's metric score,
+# paid at its end (metric_reward: 1000·success − CoM fluctuation (mm) − 5·pitch swing
+# (deg) − 5·roll swing (deg)); 411.1 mm is evaluated, not trained. No observation
 # normalisation: the commands are in [−1, 1] already, and early running statistics of a
-# command that is constant for a while blow its entries up to the clip, which throws the
-# candidates off the blend (the k = 10 blend already tips over). Small steps (noise and
-# learning rate 0.002): a weight noise of 0.005 already loses 411.1 mm on some seeds, as
-# the blend is open loop wherever it lies within ±2 V of the PID. n_envs: worker
-# processes evaluating the candidates (one per core here).
+# command that is constant for a while blow its entries up to the clip. Small steps
+# (noise and learning rate 0.002): the open loop corrects nothing, and a weight noise of
+# 0.005 already loses 411.1 mm on some seeds. n_envs: worker processes evaluating the
+# candidates (one per core here).
 SWCF-Residual-v0:
   n_timesteps: !!float 7e5
   policy: LinearPolicy
@@ -28,12 +28,11 @@ SWCF-Residual-v0:
   n_top: 2
   delta_std: 0.002
   learning_rate: 0.002
-  n_eval_episodes: 2
+  n_eval_episodes: 1
   zero_policy: true
   policy_kwargs: "dict(with_bias=True)"
   env_kwargs:
     obstacle_height: 0.30
-    obstacle_heights: [0.30, 0.4111]
     reset_noise_scale: 0.0
     residual_scale: 0.2
     prior_gain: 5.0

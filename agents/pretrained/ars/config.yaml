@@ -1,0 +1,61 @@
+algo: ars
+env_id: SWCF-Residual-v0
+seed: 0
+command:
+- swcf
+- train
+- --algo
+- ars
+- --config
+- agents/configs/residual_ars_prior.yaml
+- --env-id
+- SWCF-Residual-v0
+- --eval-episodes
+- '2'
+- --eval-freq
+- '70400'
+- --no-progress-bar
+- --out
+- runs/residual_ars_prior
+- --save-freq
+- '50000'
+- --seed
+- '0'
+- --vec-env
+- subproc
+- --verbose
+- '1'
+config_file: agents/configs/residual_ars_prior.yaml
+resumed_from: null
+tensorboard: false
+versions:
+  python: 3.11.7
+  stable_baselines3: 2.9.2
+  gymnasium: 1.4.0
+  torch: 2.13.0+cpu
+  numpy: 2.4.6
+  swcf_env: 0.1.0
+hyperparams:
+  n_timesteps: 700000.0
+  policy: LinearPolicy
+  n_envs: 2
+  normalize: false
+  n_delta: 4
+  n_top: 2
+  delta_std: 0.002
+  learning_rate: 0.002
+  n_eval_episodes: 2
+  zero_policy: true
+  policy_kwargs: dict(with_bias=True)
+  env_kwargs:
+    obstacle_height: 0.3
+    obstacle_heights:
+    - 0.3
+    - 0.4111
+    reset_noise_scale: 0.0
+    residual_scale: 0.2
+    prior_gain: 5.0
+    observe_reference: true
+    observe_feedforward: true
+    observe_state: false
+    metric_reward: {}
