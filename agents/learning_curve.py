@@ -189,21 +189,35 @@ def pid_level(
     """The PID's success rate and mean CoM fluctuation (mm) over ``n_seeds`` episodes
     (seeds ``seed …``) of ``env_id`` with ``env_kwargs`` — a run's env kwargs: the
     residual wrapper's own keys are dropped, the PID's ``action_mode``/``frame_skip`` set.
+    A residual run's height cycle (``obstacle_heights``) is kept as its evaluation env
+    keeps it: episode ``i`` is at height ``i mod n`` of the list.
 
     :returns: ``{"success_rate", "com_fluctuation_mm", "n_seeds"}``.
     """
-    from agents.evaluate import evaluate_policy_episodes, reference_policy_factory
+    from agents.evaluate import (
+        aggregate_episodes,
+        evaluate_policy_episodes,
+        reference_policy_factory,
+    )
     from agents.policies import PIDPolicy
-    from agents.residual import WRAPPER_KWARGS
+    from agents.residual import WRAPPER_KWARGS, check_heights
 
     if n_seeds < 1:
         raise ValueError(f"n_seeds must be ≥ 1, got {n_seeds}")
-    kwargs = {k: v for k, v in dict(env_kwargs or {}).items() if k not in WRAPPER_KWARGS}
+    given = dict(env_kwargs or {})
+    kwargs = {k: v for k, v in given.items() if k not in WRAPPER_KWARGS}
     kwargs.update(PIDPolicy.env_kwargs)
-    res = evaluate_policy_episodes(
-        reference_policy_factory("pid"), env_id, kwargs, episodes=n_seeds, seed=seed
-    )
-    agg = res["aggregate"]
+    cycle = given.get("obstacle_heights")
+    heights = check_heights(cycle) if cycle is not None else [kwargs.get("obstacle_height")]
+    episodes = []
+    for i in range(n_seeds):
+        if heights[i % len(heights)] is not None:
+            kwargs["obstacle_height"] = heights[i % len(heights)]
+        res = evaluate_policy_episodes(
+            reference_policy_factory("pid"), env_id, kwargs, episodes=1, seed=seed + i
+        )
+        episodes.extend(res["episodes"])
+    agg = aggregate_episodes(episodes)
     return {
         "success_rate": float(agg["success_rate"]),
         "com_fluctuation_mm": float(agg["com_fluctuation_mm"]),

@@ -176,3 +176,25 @@ def test_swcf_curve_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     ))  # fmt: skip
     assert main(["curve", str(tmp_path / "ppo"), "--out", str(out), "--pid-seeds", "1"]) == 0
     assert "PID over 1 seeds: success 0%" in capsys.readouterr().out
+
+
+def test_pid_level_follows_a_runs_height_cycle() -> None:
+    """A residual run's obstacle_heights: the PID's episodes alternate the heights as the
+    run's evaluation env does (seed 0 at the first, seed 1 at the second). 250 steps:
+    by then the step height shows in the CoM (seed 1: 131.0 mm at 0.3 m, 174.7 at
+    0.4111 m), so a level computed at one height fails this."""
+    from agents.evaluate import evaluate_policy_episodes, reference_policy_factory
+    from agents.policies import PIDPolicy
+
+    kwargs = {"obstacle_height": 0.3, "obstacle_heights": [0.3, 0.4111],
+              "max_episode_steps": 250, "residual_scale": 0.2}  # fmt: skip
+    level = pid_level(kwargs, n_seeds=2, seed=0)
+    coms = []
+    for seed, height in ((0, 0.3), (1, 0.4111)):
+        res = evaluate_policy_episodes(
+            reference_policy_factory("pid"), "SWCF-v0",
+            {"obstacle_height": height, "max_episode_steps": 250, **PIDPolicy.env_kwargs},
+            episodes=1, seed=seed,
+        )  # fmt: skip
+        coms.append(res["episodes"][0]["com_fluctuation_mm"])
+    assert level["com_fluctuation_mm"] == pytest.approx(float(np.mean(coms)), rel=1e-12)
