@@ -306,7 +306,7 @@ def run_benchmark(
             log(f"{entry.name}: {entry.status} ({entry.reason})")
             continue
         for h in heights:
-            # a residual run's height cycle and metric reward are training aids
+            # a run's training aids (height cycle, metric reward, reset noise) are dropped
             kwargs = {
                 **evaluation_kwargs(entry.env_kwargs),
                 "obstacle_height": h / 1e3,

@@ -456,15 +456,9 @@ class CappedPIDPolicy(PIDPolicy):
         super().__init__(env, "capped", obstacle_height, config)
 
 
-class HoldPolicy:
-    """Baseline: legs held at their reset lengths (zero stroke action), wheels driving.
-
-    Shows what the chassis does with no crossing sequence at all: it climbs neither the
-    300 mm nor the 411.1 mm step (tests/test_policies.py), so the reference policies'
-    crossing sequence is what gets it over.
-    """
-
-    env_kwargs: dict[str, Any] = {"action_mode": "stroke"}
+class ZeroAction:
+    """The policy of the zero action (SB3's ``predict``), in whatever the env's action
+    space means: base of :class:`HoldPolicy` and of ``agents.residual.ZeroResidual``."""
 
     def __init__(self, env: Any) -> None:
         self.shape = env.action_space.shape
@@ -480,3 +474,14 @@ class HoldPolicy:
         obs = np.asarray(observation)
         zeros = np.zeros(self.shape, dtype=np.float32)
         return (zeros[None] if obs.ndim == 2 else zeros), state
+
+
+class HoldPolicy(ZeroAction):
+    """Baseline: legs held at their reset lengths (zero stroke action), wheels driving.
+
+    Shows what the chassis does with no crossing sequence at all: it climbs neither the
+    300 mm nor the 411.1 mm step (tests/test_policies.py), so the reference policies'
+    crossing sequence is what gets it over.
+    """
+
+    env_kwargs: dict[str, Any] = {"action_mode": "stroke"}

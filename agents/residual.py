@@ -62,7 +62,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from agents.policies import OpenLoopPolicy, PIDPolicy, ServoPolicy
+from agents.policies import OpenLoopPolicy, PIDPolicy, ServoPolicy, ZeroAction
 from swcf_env.actions import check_action
 
 RESIDUAL_ENV_ID = "SWCF-Residual-v0"
@@ -402,23 +402,9 @@ class ResidualActionWrapper(gym.Wrapper):
         return self._observation(obs, ref), reward, terminated, truncated, info
 
 
-class ZeroResidual:
+class ZeroResidual(ZeroAction):
     """The residual agent that adds nothing (``a = 0``, SB3's ``predict``): the episode is
     the reference policy's, or with ``prior_gain`` the prior's blend."""
-
-    def __init__(self, env: gym.Env) -> None:
-        self.shape = env.action_space.shape
-
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """Zeros of the action space's shape (batched when the observation is)."""
-        zeros = np.zeros(self.shape, dtype=np.float32)
-        return (zeros[None] if np.ndim(observation) == 2 else zeros), state
 
 
 def check_prior_gain(gain: float) -> float:
