@@ -1016,15 +1016,26 @@ def close_vec_env(env: VecEnv, poll_s: float = 2.0) -> None:
     """Close ``env`` without hanging after a Ctrl-C.  A ``SubprocVecEnv`` interrupted in
     ``step_wait`` may have read some workers' results and not others; its ``close`` would
     then wait for replies that never come.  Here each pending reply is read only if it
-    arrives within ``poll_s`` s, then the workers are closed as usual."""
+    arrives within ``poll_s`` s, then the workers are closed as usual.  A worker whose pipe
+    ended (it died) cannot be sent ``close``: then the workers are terminated."""
     inner = env
     while isinstance(getattr(inner, "venv", None), VecEnv):
         inner = inner.venv
     if isinstance(inner, SubprocVecEnv) and inner.waiting:
+        dead = False
         for remote in inner.remotes:
             if remote.poll(poll_s):
-                remote.recv()
+                try:
+                    remote.recv()
+                except (EOFError, OSError):
+                    dead = True
         inner.waiting = False
+        if dead:
+            for process in inner.processes:
+                process.terminate()
+            for process in inner.processes:
+                process.join(poll_s)
+            inner.closed = True  # the wrappers' close below then skips it
     env.close()
 
 

@@ -115,3 +115,24 @@ def test_close_after_an_interrupted_step_wait_does_not_hang() -> None:
     threading.Thread(target=close, daemon=True).start()
     assert done.wait(30.0), "close_vec_env hung"
     assert env.closed
+
+
+def test_close_after_a_worker_died_in_step_wait_does_not_raise() -> None:
+    """A worker that died while a step was pending: its pipe ends (EOF), and SB3's close
+    could not send it ``close``.  ``close_vec_env`` terminates the workers instead."""
+    import numpy as np
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv, VecNormalize
+
+    from agents.train import close_vec_env
+
+    env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=2, vec_env_cls=SubprocVecEnv))
+    env.reset()
+    inner = env.venv
+    inner.remotes[1].send(("step", np.zeros(1, dtype=np.float32)))
+    inner.processes[0].kill()  # worker 0 died before it got (or answered) its step
+    inner.processes[0].join(10.0)
+    inner.waiting = True  # as step_async leaves it
+    close_vec_env(env, poll_s=5.0)
+    assert inner.closed
+    assert not any(p.is_alive() for p in inner.processes)
