@@ -85,7 +85,8 @@ def test_parse_python_expr_rejects_code(text: str) -> None:
 
 
 def test_shipped_configs_validate() -> None:
-    for algo, name in (("ppo", "ppo"), ("sac", "sac"), ("td3", "td3"), ("ppo", "curriculum_ppo")):
+    for algo, name in (("ppo", "ppo"), ("sac", "sac"), ("td3", "td3"), ("ppo", "curriculum_ppo"),
+                      ("ppo", "scratch_ppo")):  # fmt: skip
         cfg = load_config(CONFIG_DIR / f"{name}.yaml", algo, "SWCF-v0")
         assert cfg.n_timesteps >= 100_000
         assert cfg.normalize is True
@@ -98,6 +99,9 @@ def test_shipped_configs_validate() -> None:
     cb = build_callback(name, kwargs)
     assert isinstance(cb, ObstacleHeightCurriculum)
     assert cb.heights[0] == pytest.approx(0.10) and cb.heights[-1] == pytest.approx(0.45)
+    [(name, kwargs)] = load_config(CONFIG_DIR / "scratch_ppo.yaml", "ppo").callbacks
+    cb = build_callback(name, kwargs)
+    assert cb.heights[-1] == pytest.approx(0.4111) and cb.replay_fraction > 0
 
 
 def test_unknown_key_names_key_and_allowed(tmp_path: Path) -> None:
@@ -318,6 +322,38 @@ def test_curriculum_raises_height_with_success_and_stops() -> None:
     assert cb.level == 2 and cb.height == pytest.approx(0.30)
     assert env.get_attr("obstacle_height") == [0.30, 0.30]
     assert cb.success_rate == 0.0  # the in-flight 0.20 m episodes were not counted at 0.30 m
+
+
+class _LoggingStepHeightEnv(_StepHeightEnv):
+    """:class:`_StepHeightEnv` that records the height of every episode it begins."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.begun: list[float] = []
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        out = super().reset(seed=seed, options=options)
+        self.begun.append(self.obstacle_height)
+        return out
+
+
+def test_curriculum_replays_earlier_levels_and_counts_only_the_current_one() -> None:
+    env = DummyVecEnv([_LoggingStepHeightEnv, _LoggingStepHeightEnv])
+    cb = ObstacleHeightCurriculum([0.10, 0.20, 0.30], success_threshold=0.8, window=4,
+                                  replay_fraction=0.5, replay_from=0.15, verbose=0)  # fmt: skip
+    model = PPO("MlpPolicy", env, n_steps=32, batch_size=32, n_epochs=1, seed=0)
+    model.learn(1280, callback=cb)
+    assert [h for _, h in cb.history] == [0.10, 0.20, 0.30]
+    # (each env begins its first episode at its own 0.30 m, before training)
+    at_top = [h for e in env.envs for h in e.begun[e.begun.index(0.30, 1) :]]
+    # at the top level about half the episodes replay 0.20 m (≥ replay_from), none 0.10 m
+    assert 0.10 not in at_top
+    share = at_top.count(0.20) / len(at_top)
+    assert 0.3 < share < 0.7, share
+    # 0.20 m always succeeds and 0.30 m never: had a replayed episode counted, the rate would be > 0
+    assert cb.success_rate == 0.0 and cb.episodes_at_level >= 40
+    with pytest.raises(ValueError, match="replay_fraction"):
+        ObstacleHeightCurriculum([0.1, 0.2], replay_fraction=1.5)
 
 
 def test_curriculum_validation_and_fallback() -> None:
