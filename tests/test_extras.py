@@ -145,18 +145,14 @@ def test_shipped_residual_ars_is_checked_loads_and_beats_its_open_loop_start() -
     noise) it crosses with a CoM fluctuation below 60 mm, where its a = 0 start (the open
     loop) gives 129.9 mm and the PID 166.7 (seeds 0–19): a loader that lost the weights
     fails this."""
-    import hashlib
+    from manifest_check import assert_manifest_lists
 
     from agents.evaluate import evaluate_policy_episodes, load_model
     from agents.residual import evaluation_kwargs
     from agents.safe_load import MANIFEST_FILE, pretrained_dir
 
     folder = pretrained_dir("ars")
-    listed = dict(
-        reversed(line.split("  ", 1)) for line in (folder / MANIFEST_FILE).read_text().splitlines()
-    )
-    for name in ("model.zip", "config.yaml"):
-        assert listed[name] == hashlib.sha256((folder / name).read_bytes()).hexdigest()
+    assert_manifest_lists(folder, ("model.zip", "config.yaml"), MANIFEST_FILE)
     text = (folder / "README.md").read_text(encoding="utf-8")
     assert "swcf train --algo ars" in text and "--seed 0" in text and "pretrained:ars" in text
     loaded = load_model("pretrained:ars")

@@ -4,11 +4,11 @@ README claims."""
 
 from __future__ import annotations
 
-import hashlib
 import shutil
 from pathlib import Path
 
 import pytest
+from manifest_check import assert_manifest_lists
 
 from agents.evaluate import evaluate_policy_episodes, load_model
 from agents.safe_load import MANIFEST_FILE, resolve_run_dir
@@ -26,12 +26,7 @@ def test_shipped_files_manifest_and_reproduction_command_are_there() -> None:
     assert (PRETRAINED / "model.zip").stat().st_size < 5_000_000
     assert not list(PRETRAINED.glob("*.pkl")), "statistics ship as .npz, not pickles"
     # every loaded file is in the manifest, with its SHA-256 (hashlib, independently)
-    listed = dict(
-        reversed(line.split("  ", 1))
-        for line in (PRETRAINED / MANIFEST_FILE).read_text().splitlines()
-    )
-    for name in LOADED_FILES:
-        assert listed[name] == hashlib.sha256((PRETRAINED / name).read_bytes()).hexdigest()
+    assert_manifest_lists(PRETRAINED, LOADED_FILES, MANIFEST_FILE)
     assert resolve_run_dir("pretrained:ppo").resolve() == PRETRAINED.resolve()
 
 
