@@ -56,7 +56,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -190,23 +190,37 @@ def check_heights(heights: Any) -> list[float]:
 
 
 class CycleObstacleHeights(gym.Wrapper):
-    """Each reset sets the next step height of ``heights`` (m, in turn, from the first)
-    through the env's ``set_obstacle_height`` (which rebuilds the terrain at the reset)."""
+    """Each episode takes the next step height of ``heights`` (m, in turn, from the first)
+    through the env's ``set_obstacle_height`` (which rebuilds the terrain at the reset).
+
+    A reset that follows another with no step between (a VecEnv's auto-reset, then
+    ``evaluate_policy``'s own reset) keeps the height: the cycle counts episodes, not resets.
+    """
 
     def __init__(self, env: gym.Env, heights: Sequence[float]) -> None:
         super().__init__(env)
         self.heights = check_heights(heights)
-        self._next = 0
+        self._index: int | None = None
+        self._stepped = False
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
-        """Set the next height, then reset the env."""
-        height = self.heights[self._next % len(self.heights)]
+        """Set the next height (unless no step was taken since the last reset), then reset."""
+        if self._index is None:
+            self._index = 0
+        elif self._stepped:
+            self._index = (self._index + 1) % len(self.heights)
+        self._stepped = False
+        height = self.heights[self._index]
         if height != self.env.get_wrapper_attr("obstacle_height"):
             self.env.get_wrapper_attr("set_obstacle_height")(height)
-        self._next += 1
         return self.env.reset(seed=seed, options=options)
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Step the env; the next reset moves on to the next height."""
+        self._stepped = True
+        return self.env.step(action)
 
 
 REFERENCES: dict[str, tuple[type, dict[str, Any]]] = {

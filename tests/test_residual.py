@@ -253,7 +253,7 @@ def test_training_envs_put_the_metrics_into_a_time_limited_last_step() -> None:
 
 # --------------------------------------------------------------------------- training aids
 def test_cycle_obstacle_heights_alternates_the_built_step() -> None:
-    """Consecutive resets build the listed steps in turn: the terrain under the front
+    """Consecutive episodes build the listed steps in turn: the terrain under the front
     wheels' look-ahead rises by the declared height (the profile's largest entry)."""
     env = make_residual_env(obstacle_heights=[0.30, 0.4111], **NOISE)
     layout = env.unwrapped.observation_layout
@@ -261,10 +261,25 @@ def test_cycle_obstacle_heights_alternates_the_built_step() -> None:
     for seed in range(3):
         obs, _ = env.reset(seed=seed)  # the env's whole observation (no reference appended)
         built.append((env.unwrapped.obstacle_height, float(obs[layout.profile].max())))
+        env.step(np.zeros(env.action_space.shape, np.float32))
     env.close()
     assert [h for h, _ in built] == [0.30, 0.4111, 0.30]
     for h, rise in built:
         assert rise == pytest.approx(h, abs=0.01)  # the profile sees the step h high
+
+
+def test_cycle_obstacle_heights_counts_episodes_not_resets() -> None:
+    """A reset with no step since the last one (a VecEnv's auto-reset, then
+    evaluate_policy's reset) keeps the height; a stepped episode moves the cycle on."""
+    env = make_residual_env(obstacle_heights=[0.30, 0.4111], **NOISE)
+    seen = []
+    for steps in (0, 1, 0, 1, 1):
+        env.reset(seed=0)
+        seen.append(env.unwrapped.obstacle_height)
+        for _ in range(steps):
+            env.step(np.zeros(env.action_space.shape, np.float32))
+    env.close()
+    assert seen == [0.30, 0.30, 0.4111, 0.4111, 0.30]
 
 
 def test_metric_reward_pays_the_episode_score_at_the_end_only() -> None:
