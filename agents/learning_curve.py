@@ -261,6 +261,7 @@ def plot_learning_curve(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import EngFormatter
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -279,6 +280,7 @@ def plot_learning_curve(
             ref = ax.axhline(factor * float(level), color="k", ls="--", label=pid_label)
             drawn.reference[key] = float(ref.get_ydata()[0])
         ax.set_xlabel("environment steps")
+        ax.xaxis.set_major_formatter(EngFormatter())  # 200k, 1M: no run-together labels
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
