@@ -200,16 +200,14 @@ class CycleObstacleHeights(gym.Wrapper):
     def __init__(self, env: gym.Env, heights: Sequence[float]) -> None:
         super().__init__(env)
         self.heights = check_heights(heights)
-        self._index: int | None = None
-        self._stepped = False
+        self._index = -1  # the first reset moves on to heights[0]
+        self._stepped = True
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         """Set the next height (unless no step was taken since the last reset), then reset."""
-        if self._index is None:
-            self._index = 0
-        elif self._stepped:
+        if self._stepped:
             self._index = (self._index + 1) % len(self.heights)
         self._stepped = False
         height = self.heights[self._index]
