@@ -46,6 +46,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="leg-angle reset noise, rad (env default: Assumptions.reset_angle_noise; 0: "
         "every seed the same start pose)",
     )
+    parser.add_argument(
+        "--physics-timestep-ms",
+        type=float,
+        default=None,
+        metavar="MS",
+        help="MuJoCo timestep, ms (default: the model's, else the env's 1 ms; 0.1–2)",
+    )
     parser.add_argument("--stochastic", action="store_true", help="sample actions (models)")
     parser.add_argument("--json", type=Path, default=None, help="write the results here")
     parser.add_argument(
@@ -77,6 +84,8 @@ def evaluate_from_args(args: argparse.Namespace) -> dict[str, Any]:
         if not args.reset_noise >= 0.0:
             raise SystemExit(f"--reset-noise must be ≥ 0 rad, got {args.reset_noise!r}")
         overrides["reset_noise_scale"] = args.reset_noise
+    if getattr(args, "physics_timestep_ms", None) is not None:
+        overrides["physics_timestep"] = args.physics_timestep_ms / 1000.0
     if args.model is not None:
         policy: Any = load_model(args.model, trust=args.trust)
         env_id = args.env_id or policy.env_id

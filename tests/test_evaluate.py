@@ -205,22 +205,41 @@ def test_cli_evaluate_reference_policy(name: str, tmp_path: Path) -> None:
     assert data["policy"] == name and data["episodes"][0]["has_metrics"]
 
 
+def _pid_evaluation(tmp_path: Path, episodes: int, *extra: str) -> dict:
+    """``swcf evaluate --policy pid`` for 40 steps with ``extra`` options; its JSON."""
+    parser = argparse.ArgumentParser()
+    cmd_evaluate.add_arguments(parser)
+    out = tmp_path / f"pid{len(list(tmp_path.iterdir()))}.json"
+    argv = ["--policy", "pid", "--episodes", str(episodes), "--max-episode-steps", "40",
+            "--json", str(out), *extra]  # fmt: skip
+    assert cmd_evaluate.run(parser.parse_args(argv)) == 0
+    return json.loads(out.read_text())
+
+
 @pytest.mark.parametrize(("noise", "distinct"), [("0", False), (None, True)])
 def test_cli_evaluate_reset_noise_makes_seeds_differ(
     noise: str | None, distinct: bool, tmp_path: Path
 ) -> None:
     """``--reset-noise 0`` (and no start-position noise difference in the first 0.4 s of
     a flat approach) repeats one start pose; the default noise gives each seed its own."""
-    parser = argparse.ArgumentParser()
-    cmd_evaluate.add_arguments(parser)
-    out = tmp_path / "noise.json"
-    argv = ["--policy", "pid", "--episodes", "2", "--max-episode-steps", "40",
-            "--json", str(out)]  # fmt: skip
-    if noise is not None:
-        argv += ["--reset-noise", noise]
-    assert cmd_evaluate.run(parser.parse_args(argv)) == 0
-    data = json.loads(out.read_text())
+    data = _pid_evaluation(tmp_path, 2, *(() if noise is None else ("--reset-noise", noise)))
     if noise is not None:
         assert data["env_kwargs"]["reset_noise_scale"] == 0.0
     swings = [e["swing_z_deg"] for e in data["episodes"]]
     assert (abs(swings[0] - swings[1]) > 1e-6) == distinct, swings
+
+
+def test_cli_evaluate_physics_timestep_overrides_the_env(tmp_path: Path, capsys) -> None:
+    """``--physics-timestep-ms 2`` runs the 2 ms physics (another trajectory than the 1 ms
+    default on the same seed); a timestep outside the env's range is a usage error naming it."""
+    default = _pid_evaluation(tmp_path, 1)
+    two_ms = _pid_evaluation(tmp_path, 1, "--physics-timestep-ms", "2")
+    assert "physics_timestep" not in default["env_kwargs"]
+    assert two_ms["env_kwargs"]["physics_timestep"] == 0.002
+    swings = [d["episodes"][0]["swing_z_deg"] for d in (default, two_ms)]
+    assert abs(swings[0] - swings[1]) > 1e-6, swings
+    parser = argparse.ArgumentParser()
+    cmd_evaluate.add_arguments(parser)
+    bad = parser.parse_args(["--policy", "pid", "--episodes", "1", "--physics-timestep-ms", "5"])
+    assert cmd_evaluate.run(bad) == 2
+    assert "physics_timestep" in capsys.readouterr().err

@@ -86,7 +86,8 @@ def test_parse_python_expr_rejects_code(text: str) -> None:
 
 def test_shipped_configs_validate() -> None:
     for algo, name in (("ppo", "ppo"), ("sac", "sac"), ("td3", "td3"), ("ppo", "curriculum_ppo"),
-                      ("ppo", "scratch_ppo"), ("ppo", "scratch_ppo_2ms")):  # fmt: skip
+                      ("ppo", "scratch_ppo"), ("ppo", "scratch_ppo_2ms"),
+                      ("sac", "scratch_sac"), ("td3", "scratch_td3")):  # fmt: skip
         cfg = load_config(CONFIG_DIR / f"{name}.yaml", algo, "SWCF-v0")
         assert cfg.n_timesteps >= 100_000
         assert cfg.normalize is True
