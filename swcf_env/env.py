@@ -53,6 +53,10 @@ five ≤ 0), each in ``info`` as ``reward_*``; weights are keywords
 (:class:`swcf_env.task.RewardWeights`).  ``reward_forward`` pays the world-x velocity of the
 base origin (``info["x_velocity"]``, :meth:`ChassisPhysics.x_velocity`: the course runs
 along +x); the observation's entry 23 is the same point's velocity along the heading.
+``reward_end_stop`` counts cylinders within ``task.END_STOP_MARGIN`` (1 mm) of a stroke
+end. In the travel pose both AC cylinders stand 0.82 mm short of full stroke (349.18 of
+350 mm), so the zero action pays −0.2 per step without reset noise (−0.1 to −0.2 with it,
+or 0 where the noise draws the AC legs in); ``end_stop_cost_weight=0`` switches it off.
 
 ## Episode end
 

@@ -262,3 +262,24 @@ def test_success_check_equals_all_on_top(env: gym.Env) -> None:
             assert u.task.is_success((0.0, 0.0, 0.0)) == want
             seen.add(want)
     assert seen == {True, False}  # both outcomes exercised
+
+
+def test_the_travel_pose_pays_the_end_stop_cost_for_the_ac_cylinders() -> None:
+    """The documented quirk of ``reward_end_stop``: without reset noise both AC cylinders
+    stand 0.82 mm short of full stroke, inside the 1 mm margin, so the zero action pays two
+    cylinders' cost; ``end_stop_cost_weight=0`` removes it."""
+    from swcf_env.task import END_STOP_MARGIN
+
+    for weight, want in ((None, -0.2), (0.0, 0.0)):
+        kw = {} if weight is None else {"end_stop_cost_weight": weight}
+        env = gym.make("SWCF-v0", reset_noise_scale=0.0, **kw)
+        try:
+            env.reset(seed=0)
+            p = env.unwrapped.physics
+            short = p.stroke_max - np.array(p.cylinder_lengths_list())
+            assert 0.0 < short[0] == short[1] < END_STOP_MARGIN
+            assert (short[2:] > 0.02).all()  # DF and KL well inside their strokes
+            _, _, _, _, info = env.step(np.zeros(6))
+            assert info["reward_end_stop"] == pytest.approx(want, abs=1e-12)
+        finally:
+            env.close()
