@@ -17,7 +17,27 @@ LOWEST_TESTS := tests/test_env.py tests/test_vector.py tests/test_safe_load.py \
 	tests/test_cli_errors.py tests/test_evaluate.py tests/test_train_robust.py \
 	tests/test_ecosystem.py tests/test_vec_env.py
 
-.PHONY: demo test test-slow test-extras test-lowest lint paper docs gl clean
+# Stages 5 and 6: the optional simulators, each extra in its own venv (ray[rllib] pins
+# its own Gymnasium).
+WVENV := .venv-warp
+WSTAMP := $(WVENV)/.installed
+RVENV := .venv-rllib
+RSTAMP := $(RVENV)/.installed
+
+# extra_venv DIR,EXTRAS[,PACKAGES]: a fresh venv with torch's CPU wheel first, then the
+# package editable with the space-separated EXTRAS (and PACKAGES pinned beside it); the
+# recipe of the stamps $(DIR)/.installed of stages 2, 3, 5 and 6
+comma := ,
+space := $() $()
+define extra_venv
+$(PY) -m venv $(1)
+	$(1)/bin/pip install -q --upgrade pip
+	$(1)/bin/pip install -q torch==2.13.0
+	$(1)/bin/pip install -q -e ".[$(subst $(space),$(comma),$(strip $(2)))]" $(3)
+	touch $(1)/.installed
+endef
+
+.PHONY: demo test test-slow test-extras test-lowest test-warp test-rllib lint paper docs gl clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -35,29 +55,38 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 $(XSTAMP): pyproject.toml
-	$(PY) -m venv $(XVENV)
-	$(XVENV)/bin/pip install -q --upgrade pip
-	$(XVENV)/bin/pip install -q torch==2.13.0
-	$(XVENV)/bin/pip install -q -e ".[dev,train,video]"
-	touch $(XSTAMP)
+	$(call extra_venv,$(XVENV),dev train video)
 
 # rl_zoo3 train + enjoy, RecordVideo / VecVideoRecorder, the wheel in a fresh venv
 test-extras: $(XSTAMP)
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(XVENV)/bin/python -m pytest -q -m extras
 
 $(LSTAMP): pyproject.toml
-	$(PY) -m venv $(LVENV)
-	$(LVENV)/bin/pip install -q --upgrade pip
-	$(LVENV)/bin/pip install -q torch==2.13.0
-	$(LVENV)/bin/pip install -q -e ".[dev]" $(LOWEST)
-	touch $(LSTAMP)
+	$(call extra_venv,$(LVENV),dev,$(LOWEST))
 
 # the API-level tests (env, vector env, loading, CLI, training guards) at the lower bounds
 test-lowest: $(LSTAMP)
 	$(LVENV)/bin/python -m pytest -q $(LOWEST_TESTS)
 
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -m "slow and not warp and not rllib"
+
+$(WSTAMP): pyproject.toml
+	$(call extra_venv,$(WVENV),dev warp)
+
+# MuJoCo Warp on the CPU against MuJoCo C (the import first: a failed install is an error,
+# not a skip)
+test-warp: $(WSTAMP)
+	$(WVENV)/bin/python -c "import warp, mujoco_warp"
+	$(WVENV)/bin/python -m pytest -q -m warp
+
+$(RSTAMP): pyproject.toml
+	$(call extra_venv,$(RVENV),dev rllib)
+
+# RLlib PPO on SWCF-v0 (agents/rllib.py)
+test-rllib: $(RSTAMP)
+	$(RVENV)/bin/python -c "import ray.rllib"
+	$(RVENV)/bin/python -m pytest -q -m rllib
 
 lint: $(STAMP)
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .
@@ -76,4 +105,4 @@ gl:
 	else echo "headless rendering needs: sudo apt-get install $(GL_PACKAGES)"; fi
 
 clean:
-	rm -rf $(VENV) $(XVENV) $(LVENV) build dist *.egg-info
+	rm -rf $(VENV) $(XVENV) $(LVENV) $(WVENV) $(RVENV) build dist *.egg-info

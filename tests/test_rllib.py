@@ -1,7 +1,8 @@
 """agents.rllib: RLlib PPO on SWCF-v0 (optional ``rllib`` extra).
 
-Every test here is marked slow (``make test-slow``): the default run deselects them
-without importing ray; a run with the marker and without ray skips them.
+Every test here is marked ``rllib``: ``make test-rllib`` (``.ci/run`` stage 6) runs them in a
+venv with the extra; the default run deselects them without importing ray, and a run of the
+marker without ray skips them.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import pytest
 import swcf_env  # noqa: F401
 from agents.rllib import ENV_NAME, ppo_config, register, train
 
-pytestmark = pytest.mark.slow
+pytestmark = pytest.mark.rllib
 
 
 @pytest.fixture(autouse=True)

@@ -2,9 +2,10 @@
 env's step-terrain model (explicit contact pairs, cylinder tyres against the step box,
 condim 6, spatial tendons with the implicit velocity bias) and follows MuJoCo C.
 
-MuJoCo Warp is an optional install (``pip install warp-lang mujoco-warp``, versions
-matching ``mujoco``); without it the test is skipped.  Marked slow (the default run
-deselects it): Warp compiles its kernels on first use (minutes on a cold cache).
+MuJoCo Warp is the optional ``warp`` extra (``pip install "swcf-env[warp]"``, versions
+matching ``mujoco``). Marked ``warp``: ``make test-warp`` (``.ci/run`` stage 5) runs it in a
+venv with the extra; the default run deselects it, and without Warp it is skipped. Warp
+compiles its kernels on first use (minutes on a cold cache).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from swcf_env.physics import ChassisPhysics
 from swcf_env.terrain import StepTerrain
 
 
-@pytest.mark.slow
+@pytest.mark.warp
 def test_mujoco_warp_follows_mujoco_on_the_step_model() -> None:
     """From the settled reset, 0.3 s of driving with the cylinder forces held: Warp's
     float32 trajectory stays within 0.1 mm (base) and 1 mrad (legs) of MuJoCo C."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -22,9 +23,19 @@ def _run(cmd: list[str], cwd: Path, timeout: int = 900) -> subprocess.CompletedP
     return proc
 
 
+# not copied to the build's source tree: venvs, run and build outputs, caches
+_NOT_SOURCE = shutil.ignore_patterns(
+    ".git", ".venv*", "runs", "out", "build", "dist", "*.egg-info", "__pycache__", ".*_cache"
+)
+
+
 def test_wheel_in_a_fresh_venv_runs_from_an_empty_folder(tmp_path: Path) -> None:
+    # built from a copy: setuptools writes build/ and *.egg-info into the tree it builds,
+    # which other .ci/run lanes' editable installs of the checkout also write
+    src = tmp_path / "src"
+    shutil.copytree(ROOT, src, ignore=_NOT_SOURCE)
     dist = tmp_path / "dist"
-    _run([sys.executable, "-m", "build", "--wheel", "--outdir", str(dist), str(ROOT)], tmp_path)
+    _run([sys.executable, "-m", "build", "--wheel", "--outdir", str(dist), str(src)], tmp_path)
     (wheel,) = dist.glob("swcf_env-*.whl")
     venv = tmp_path / "venv"
     _run([sys.executable, "-m", "venv", str(venv)], tmp_path)
@@ -35,7 +46,7 @@ def test_wheel_in_a_fresh_venv_runs_from_an_empty_folder(tmp_path: Path) -> None
     work.mkdir()
     where = _run([str(bin_ / "python"), "-c", "import agents, swcf_env; "
                   "print(agents.__file__); print(swcf_env.__file__)"], work).stdout  # fmt: skip
-    assert str(ROOT) not in where and "site-packages" in where
+    assert str(ROOT) not in where and str(src) not in where and "site-packages" in where
     swcf = str(bin_ / "swcf")
     # the default config comes from the wheel's package data
     _run([swcf, "train", "--algo", "ppo", "--timesteps", "2048", "--no-progress-bar"], work)
