@@ -134,13 +134,14 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / f"{args.name}.json").write_text(json.dumps(rows, indent=2) + "\n")
     md = to_markdown(rows)
-    flags = " --no-baselines" if args.no_baselines else ""
+    command = ["python -m benchmarks.robustness", *args.runs, f"--seeds {args.seeds}"]
+    if args.no_baselines:
+        command.append("--no-baselines")
+    if args.name != "robustness":
+        command.append(f"--name {args.name}")
     (args.out / f"{args.name}.md").write_text(
         "Success (%) with 95 % BCa intervals over seeds 0…N−1 "
-        f"({args.seeds} per cell): `python -m benchmarks.robustness "
-        + " ".join(args.runs)
-        + f" --seeds {args.seeds}{flags}`.\n\n"
-        + md
+        f"({args.seeds} per cell): `{' '.join(command)}`.\n\n" + md
     )
     print(md)
     print(f"wrote {args.out / (args.name + '.md')}")

@@ -184,3 +184,21 @@ def test_benchmark_cli_end_to_end(tmp_path: Path) -> None:
                 "learning_curve_vs_pid.png", "comparison_300mm.png"):  # fmt: skip
         assert (out / png).stat().st_size > 1000, png
         assert str(out / png) in report["plots"]
+
+
+def test_robustness_markdown_names_the_command_that_wrote_it(tmp_path, monkeypatch) -> None:
+    """The header of robustness.md is the command line, runnable as printed."""
+    import benchmarks.robustness as rb
+
+    row = {"policy": "pid", "condition": "nominal", "height_mm": 300.0, "seeds": 2,
+           "success": {"mean": 1.0, "lo": 1.0, "hi": 1.0}}  # fmt: skip
+    monkeypatch.setattr(rb, "run", lambda *a, **k: [row])
+    assert rb.main(["--seeds", "2", "--out", str(tmp_path)]) == 0
+    head = (tmp_path / "robustness.md").read_text().splitlines()[0]
+    assert "`python -m benchmarks.robustness --seeds 2`" in head
+    rb.main(["pretrained:ars", "--seeds", "2", "--no-baselines", "--name", "x", "--out",
+             str(tmp_path)])  # fmt: skip
+    head = (tmp_path / "x.md").read_text().splitlines()[0]
+    assert (
+        "`python -m benchmarks.robustness pretrained:ars --seeds 2 --no-baselines --name x`" in head
+    )
