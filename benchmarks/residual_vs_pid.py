@@ -1,7 +1,7 @@
 """A residual agent (``SWCF-Residual-v0``, agents/residual.py) against the PID it corrects,
 on the same seeds (issue #18, item 2).
 
-Usage: ``python -m benchmarks.residual_vs_pid RUN_DIR [--seeds 20] [--heights-mm 300
+Usage: ``python -m benchmarks.residual_vs_pid RUN_DIR|pretrained:ALGO [--seeds 20] [--heights-mm 300
 411.1] [--out DIR]``; evaluates the run's ``model.zip`` (or ``--model-file``) with the run's
 own env keywords (e.g. ``residual_scale``) and the Table 3 PID on seeds 0…N−1 at each
 height (default reset noise for both), and writes ``residual_vs_pid.json`` and ``.md`` to
@@ -25,6 +25,7 @@ from agents.benchmark import bootstrap_ci
 from agents.evaluate import evaluate_policy_episodes, load_model, reference_policy_factory
 from agents.policies import PIDPolicy
 from agents.residual import RESIDUAL_ENV_ID, ZeroResidual, check_prior_gain, evaluation_kwargs
+from agents.safe_load import PRETRAINED_PREFIX, resolve_run_dir
 from agents.train import read_run_config
 
 METRICS = ("success", "com_fluctuation_mm", "swing_z_deg", "swing_x_deg")
@@ -35,11 +36,13 @@ roll swing is reported beside them."""
 def agent_under_test(
     run_dir: Path | None, model_file: str, prior_gain: float | None
 ) -> tuple[Any, str, dict[str, Any]]:
-    """(policy, env id, evaluation env keywords) of a run folder's model, or of the fixed
-    residual ``prior_gain`` (:class:`agents.residual.ZeroResidual` on ``SWCF-Residual-v0``)."""
+    """(policy, env id, evaluation env keywords) of a run folder's model (or
+    ``pretrained:<algo>``), or of the fixed residual ``prior_gain``
+    (:class:`agents.residual.ZeroResidual` on ``SWCF-Residual-v0``)."""
     if prior_gain is not None:
         return ZeroResidual, RESIDUAL_ENV_ID, {"prior_gain": prior_gain}
     assert run_dir is not None
+    run_dir = resolve_run_dir(run_dir)
     cfg = read_run_config(run_dir)
     kwargs = evaluation_kwargs((cfg.get("hyperparams") or {}).get("env_kwargs"))
     return load_model(run_dir, model_file=model_file), str(cfg["env_id"]), kwargs
@@ -101,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     """CLI entry point (module docstring)."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("run_dir", type=Path, nargs="?", default=None,
-                    help="run folder of swcf train (SWCF-Residual-v0)")  # fmt: skip
+                    help="swcf train run folder (SWCF-Residual-v0) or pretrained:ALGO")  # fmt: skip
     ap.add_argument("--model-file", default="model.zip", help="model inside the run folder")
     ap.add_argument("--seeds", type=int, default=20, help="seeds per height (default 20)")
     ap.add_argument("--heights-mm", type=float, nargs="+", default=[300.0, 411.1],
@@ -124,7 +127,12 @@ def main(argv: list[str] | None = None) -> int:
         name = f"fixed prior (prior_gain {args.prior_gain:g}, a = 0)"
     else:
         name = f"`{args.run_dir}`"
-    agent = agent_under_test(args.run_dir, args.model_file, args.prior_gain)
+        if str(args.run_dir).startswith(PRETRAINED_PREFIX) and args.out is None:
+            ap.error(f"{args.run_dir} is a shipped agent: give --out")
+    try:
+        agent = agent_under_test(args.run_dir, args.model_file, args.prior_gain)
+    except (FileNotFoundError, ValueError) as exc:
+        ap.error(str(exc))
     rows = []
     for h in args.heights_mm:
         rows.append(compare(agent, args.seeds, h / 1e3))

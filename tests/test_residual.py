@@ -444,6 +444,9 @@ def test_zero_residual_class_is_a_policy_factory_and_k0_gives_the_pid() -> None:
         ([], "either RUN_DIR or --prior-gain"),
         (["--prior-gain", "-1", "--out", "x"], "prior_gain"),
         (["--prior-gain", "5"], "--prior-gain needs --out"),
+        (["pretrained:ars"], "pretrained:ars is a shipped agent: give --out"),
+        (["pretrained:nope", "--out", "x"], "no pretrained agent 'nope'; shipped: ['ars'"),
+        (["no/such/run", "--out", "x"], "is no/such/run a run folder of swcf train?"),
     ],
 )
 def test_residual_vs_pid_cli_rejects_bad_arguments(
