@@ -2,7 +2,7 @@
 and trained runs on the same seeds, from the env's domain-randomisation and fault options.
 
 Usage: ``python -m benchmarks.robustness [RUN_DIR ...] [--seeds 20] [--heights-mm 300
-411.1] [--out docs/benchmark]``; ``pretrained:ppo`` is a run too. Writes
+411.1] [--out docs/benchmark]``; ``pretrained:td3`` is a run too. Writes
 ``robustness.json`` and ``robustness.md``: success rate with its 95 % BCa interval
 (:func:`agents.benchmark.bootstrap_ci`) per policy, condition and height.
 

@@ -1,6 +1,6 @@
-"""The shipped agent (agents/pretrained/ppo) loads by name with its frozen statistics,
-is checked against its SHA-256 manifest, and crosses the 300 mm step on the seeds the
-README claims."""
+"""The shipped from-scratch agent (agents/pretrained/td3) loads by name with its frozen
+statistics, is checked against its SHA-256 manifest, and crosses the 300 mm step on the
+seeds its README claims."""
 
 from __future__ import annotations
 
@@ -13,8 +13,7 @@ from manifest_check import assert_manifest_lists
 from agents.evaluate import evaluate_policy_episodes, load_model
 from agents.safe_load import MANIFEST_FILE, resolve_run_dir
 
-PRETRAINED = Path(__file__).resolve().parent.parent / "agents" / "pretrained" / "ppo"
-README_SEEDS = 3  # the README's table: seeds 0, 1, 2
+PRETRAINED = Path(__file__).resolve().parent.parent / "agents" / "pretrained" / "td3"
 LOADED_FILES = ("model.zip", "vecnormalize.npz", "config.yaml")
 
 
@@ -22,16 +21,17 @@ def test_shipped_files_manifest_and_reproduction_command_are_there() -> None:
     for name in (*LOADED_FILES, "README.md", MANIFEST_FILE):
         assert (PRETRAINED / name).is_file(), name
     text = (PRETRAINED / "README.md").read_text(encoding="utf-8")
-    assert "swcf train" in text and "--seed" in text and "pretrained:ppo" in text
-    assert (PRETRAINED / "model.zip").stat().st_size < 5_000_000
+    assert "swcf train --algo td3" in text and "--seed 0" in text and "pretrained:td3" in text
+    # an SB3 TD3 zip: actor, critics, their targets and both Adam states (float32)
+    assert (PRETRAINED / "model.zip").stat().st_size < 10_000_000
     assert not list(PRETRAINED.glob("*.pkl")), "statistics ship as .npz, not pickles"
     # every loaded file is in the manifest, with its SHA-256 (hashlib, independently)
     assert_manifest_lists(PRETRAINED, LOADED_FILES, MANIFEST_FILE)
-    assert resolve_run_dir("pretrained:ppo").resolve() == PRETRAINED.resolve()
+    assert resolve_run_dir("pretrained:td3").resolve() == PRETRAINED.resolve()
 
 
 def test_a_modified_shipped_file_is_refused(tmp_path: Path) -> None:
-    copy = tmp_path / "ppo"
+    copy = tmp_path / "td3"
     shutil.copytree(PRETRAINED, copy)
     stats = copy / "vecnormalize.npz"
     data = bytearray(stats.read_bytes())
@@ -45,21 +45,21 @@ def test_a_modified_shipped_file_is_refused(tmp_path: Path) -> None:
 
 
 def test_unknown_pretrained_name_lists_the_shipped_ones() -> None:
-    with pytest.raises(ValueError, match=r"no pretrained agent 'sac'.*\['ars', 'ppo'\]"):
+    with pytest.raises(ValueError, match=r"no pretrained agent 'sac'.*\['ars', 'td3'\]"):
         load_model("pretrained:sac")
 
 
 def test_shipped_agent_crosses_300mm_on_the_claimed_seeds() -> None:
-    """Trained on the earlier physics (backward-Euler hydraulics, rigid tyres, 1.2 m/s),
-    as its README says; on the current physics it crosses 300 mm on 1 of seeds 0–4
-    (measured) until it is retrained.  No null baseline crosses at all (the null suite),
-    so a broken loader (normalisation, action map) fails this."""
-    loaded = load_model("pretrained:ppo")
+    """Seeds 0–4 at 300 mm with the run's own env keywords (2 ms physics), as the README's
+    benchmark runs it: every seed crosses. No null baseline crosses at all (the null
+    suite), so a broken loader (normalisation, action map) fails this."""
+    loaded = load_model("pretrained:td3")
+    assert loaded.env_kwargs.get("physics_timestep") == pytest.approx(0.002)
     result = evaluate_policy_episodes(
         loaded, "SWCF-v0", {**loaded.env_kwargs, "obstacle_height": 0.30},
         episodes=5, seed=0,
     )  # fmt: skip
-    assert sum(e["success"] for e in result["episodes"]) >= 1
+    assert sum(e["success"] for e in result["episodes"]) == 5
 
 
 def test_evaluate_on_the_forest_drops_the_models_step_height(capsys) -> None:
@@ -68,7 +68,7 @@ def test_evaluate_on_the_forest_drops_the_models_step_height(capsys) -> None:
     instead of failing on the other terrain's keyword."""
     from agents.cli import main
 
-    rc = main(["evaluate", "--model", "pretrained:ppo", "--env-id", "SWCF-Forest-v1",
+    rc = main(["evaluate", "--model", "pretrained:td3", "--env-id", "SWCF-Forest-v1",
                "--episodes", "1", "--max-episode-steps", "5", "--no-progress-bar"])  # fmt: skip
     out = capsys.readouterr()
     assert rc == 0

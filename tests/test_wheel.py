@@ -53,9 +53,8 @@ def test_wheel_in_a_fresh_venv_runs_from_an_empty_folder(tmp_path: Path) -> None
     assert (work / "runs" / "ppo" / "model.zip").is_file()
     assert (work / "runs" / "ppo" / "vecnormalize.npz").is_file()
     # the shipped agent, by name, checked against its manifest, evaluated from the wheel
-    # (whether seed 0 crosses is tests/test_pretrained.py's business: on the current
-    # physics the earlier-trained agent crosses 300 mm on 1 of seeds 0-4)
-    out = _run([swcf, "evaluate", "--model", "pretrained:ppo", "--episodes", "1",
+    # (whether it crosses is tests/test_pretrained.py's business)
+    out = _run([swcf, "evaluate", "--model", "pretrained:td3", "--episodes", "1",
                 "--no-progress-bar"], work).stdout  # fmt: skip
     row = next(line.split() for line in out.splitlines() if line.split()[:1] == ["0"])
     assert row[1] in ("yes", "no") and math.isfinite(float(row[2])), out

@@ -1,4 +1,4 @@
-# The shipped agent (agents/pretrained/ppo): PPO with an obstacle-height curriculum
+# The config of the PPO agent shipped until issue #18 (earlier physics; removed, see CHANGELOG): PPO with an obstacle-height curriculum
 # A copy to edit: swcf config NAME --out NAME.yaml (this file ships in the package).
 # 0.10 -> 0.30 m on SWCF-v0, 2 ms physics (the implicit hydraulic coupling is stable
 # there; see docs/scaling.md), one env (on a 2-core machine subprocess envs are slower).

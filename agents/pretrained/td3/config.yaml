@@ -1,30 +1,35 @@
-algo: ppo
+algo: td3
 env_id: SWCF-v0
 seed: 0
 command:
 - swcf
 - train
 - --algo
-- ppo
+- td3
 - --config
-- configs/ppo_shipped.yaml
+- agents/configs/scratch_td3.yaml
 - --env-id
 - SWCF-v0
 - --eval-episodes
-- '3'
+- '4'
 - --eval-freq
 - '50000'
+- --no-progress-bar
 - --out
-- /work/ppo_run
+- runs/scratch_td3
 - --save-freq
-- '100000'
+- '50000'
 - --seed
 - '0'
+- --timesteps
+- '600000'
+- --vec-env
+- subproc
 - --verbose
 - '1'
-config_file: configs/ppo_shipped.yaml
+config_file: agents/configs/scratch_td3.yaml
 resumed_from: null
-tensorboard: true
+tensorboard: false
 versions:
   python: 3.11.7
   stable_baselines3: 2.9.2
@@ -33,22 +38,21 @@ versions:
   numpy: 2.4.6
   swcf_env: 0.1.0
 hyperparams:
-  n_timesteps: 1500000.0
+  n_timesteps: 600000
   policy: MlpPolicy
   n_envs: 1
-  normalize: '{''norm_obs'': True, ''norm_reward'': True}'
-  n_steps: 2048
+  normalize: '{''norm_obs'': True, ''norm_reward'': False}'
+  learning_rate: 0.001
+  buffer_size: 500000
   batch_size: 256
-  n_epochs: 10
+  learning_starts: 10000
+  tau: 0.005
   gamma: 0.99
-  gae_lambda: 0.95
-  learning_rate: 0.0003
-  clip_range: 0.2
-  ent_coef: 0.0
-  vf_coef: 0.5
-  max_grad_norm: 0.5
-  policy_kwargs: dict(log_std_init=-1.0, ortho_init=False, activation_fn=nn.Tanh,
-    net_arch=dict(pi=[256, 256], vf=[256, 256]))
+  train_freq: 1
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.1
+  policy_kwargs: dict(net_arch=[400, 300])
   env_kwargs:
     obstacle_height: 0.3
     physics_timestep: 0.002
@@ -60,5 +64,10 @@ hyperparams:
       - 0.2
       - 0.25
       - 0.3
+      - 0.35
+      - 0.38
+      - 0.4111
       success_threshold: 0.6
       window: 30
+      replay_fraction: 0.4
+      replay_from: 0.3
