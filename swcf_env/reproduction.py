@@ -390,12 +390,15 @@ def rows_to_json(rows: Iterable[Row]) -> str:
 
 
 def _fmt(x: float | None) -> str:
+    """A report cell: up to 4 decimals below 10, 2 from 10 on (decided on the rounded
+    value, so that 10 − 1e-15 and 10 + 1e-15 print alike), 4 significant digits outside
+    [1e-3, 1e6)."""
     if x is None:
         return "—"
     ax = abs(x)
     if ax != 0 and (ax < 1e-3 or ax >= 1e6):
         return f"{x:.4g}"
-    return f"{x:.4f}".rstrip("0").rstrip(".") if ax < 10 else f"{x:.2f}"
+    return f"{x:.4f}".rstrip("0").rstrip(".") if round(ax, 4) < 10 else f"{x:.2f}"
 
 
 def rows_to_markdown(rows: Iterable[Row]) -> str:

@@ -49,6 +49,15 @@ def test_known_disagreements_are_flagged_with_notes() -> None:
         assert "we use" in rows[key].note or "off the cosine law" in rows[key].note
 
 
+def test_report_cells_print_last_bit_neighbours_alike() -> None:
+    """A value computed as 10 − 2e-15 on one CPU and 10 + 2e-15 on another prints the same."""
+    assert reproduction._fmt(10.0 - 2e-15) == reproduction._fmt(10.0 + 2e-15) == "10.00"
+    assert reproduction._fmt(9.99996) == "10.00"
+    assert reproduction._fmt(9.9994) == "9.9994"
+    assert reproduction._fmt(1.5) == "1.5"
+    assert reproduction._fmt(-10.0 + 1e-15) == "-10.00"
+
+
 def test_generated_report_matches_committed_doc() -> None:
     """Every computed section of the committed report is what the code computes now."""
     from pathlib import Path
