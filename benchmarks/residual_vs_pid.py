@@ -25,8 +25,7 @@ from agents.benchmark import bootstrap_ci
 from agents.evaluate import evaluate_policy_episodes, load_model, reference_policy_factory
 from agents.policies import PIDPolicy
 from agents.residual import RESIDUAL_ENV_ID, ZeroResidual, check_prior_gain, evaluation_kwargs
-from agents.safe_load import PRETRAINED_PREFIX, resolve_run_dir
-from agents.train import read_run_config
+from agents.safe_load import PRETRAINED_PREFIX
 
 METRICS = ("success", "com_fluctuation_mm", "swing_z_deg", "swing_x_deg")
 """Compared per episode (1, mm, deg, deg); the issue's targets are the first three, the
@@ -42,10 +41,8 @@ def agent_under_test(
     if prior_gain is not None:
         return ZeroResidual, RESIDUAL_ENV_ID, {"prior_gain": prior_gain}
     assert run_dir is not None
-    run_dir = resolve_run_dir(run_dir)
-    cfg = read_run_config(run_dir)
-    kwargs = evaluation_kwargs((cfg.get("hyperparams") or {}).get("env_kwargs"))
-    return load_model(run_dir, model_file=model_file), str(cfg["env_id"]), kwargs
+    loaded = load_model(run_dir, model_file=model_file)
+    return loaded, loaded.env_id, evaluation_kwargs(loaded.env_kwargs)
 
 
 def compare(agent: tuple[Any, str, dict[str, Any]], seeds: int, height_m: float) -> dict[str, Any]:

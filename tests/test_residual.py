@@ -438,6 +438,25 @@ def test_zero_residual_class_is_a_policy_factory_and_k0_gives_the_pid() -> None:
     assert a["return"] == b["return"] != 0.0
 
 
+def test_residual_vs_pid_evaluates_the_shipped_agent_in_its_own_env() -> None:
+    """``pretrained:ars`` runs on the residual env with the run's keywords (its scale,
+    prior gain and observation flags) but at the evaluation's default reset noise and
+    without the training height cycle or metric reward."""
+    import yaml
+
+    from agents.safe_load import resolve_run_dir
+    from benchmarks.residual_vs_pid import agent_under_test
+
+    cfg = yaml.safe_load((resolve_run_dir("pretrained:ars") / "config.yaml").read_text())
+    trained = cfg["hyperparams"]["env_kwargs"]
+    policy, env_id, kwargs = agent_under_test("pretrained:ars", "model.zip", None)
+    assert env_id == cfg["env_id"] == RESIDUAL_ENV_ID
+    assert kwargs["residual_scale"] == trained["residual_scale"]
+    assert kwargs["prior_gain"] == trained["prior_gain"]
+    assert not {"obstacle_heights", "metric_reward", "reset_noise_scale"} & set(kwargs)
+    assert hasattr(policy, "predict")
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
@@ -446,7 +465,7 @@ def test_zero_residual_class_is_a_policy_factory_and_k0_gives_the_pid() -> None:
         (["--prior-gain", "5"], "--prior-gain needs --out"),
         (["pretrained:ars"], "pretrained:ars is a shipped agent: give --out"),
         (["pretrained:nope", "--out", "x"], "no pretrained agent 'nope'; shipped: ['ars'"),
-        (["no/such/run", "--out", "x"], "is no/such/run a run folder of swcf train?"),
+        (["no/such/run", "--out", "x"], "run folder not found: no/such/run"),
     ],
 )
 def test_residual_vs_pid_cli_rejects_bad_arguments(
