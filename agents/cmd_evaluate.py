@@ -23,6 +23,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     who.add_argument("--policy", choices=REFERENCE_POLICY_NAMES, help="a reference policy")
     parser.add_argument(
+        "--model-file",
+        default=None,
+        metavar="PATH",
+        help="with --model: the model inside the run folder, e.g. "
+        "checkpoints/rl_model_200000_steps.zip or eval/best_model.zip (default model.zip; "
+        "the VecNormalize statistics beside it are used)",
+    )
+    parser.add_argument(
         "--env-id", default=None, help="env id (default: the model's, else SWCF-v0)"
     )
     parser.add_argument(
@@ -86,8 +94,13 @@ def evaluate_from_args(args: argparse.Namespace) -> dict[str, Any]:
         overrides["reset_noise_scale"] = args.reset_noise
     if getattr(args, "physics_timestep_ms", None) is not None:
         overrides["physics_timestep"] = args.physics_timestep_ms / 1000.0
+    model_file = getattr(args, "model_file", None)
+    if args.model is None and model_file is not None:
+        raise ValueError("--model-file needs --model (a run folder)")
     if args.model is not None:
-        policy: Any = load_model(args.model, trust=args.trust)
+        policy: Any = load_model(
+            args.model, trust=args.trust, **({"model_file": model_file} if model_file else {})
+        )
         env_id = args.env_id or policy.env_id
         from agents.residual import evaluation_kwargs
 
@@ -100,7 +113,7 @@ def evaluate_from_args(args: argparse.Namespace) -> dict[str, Any]:
                     print(f"swcf evaluate: {n} of the model's env not used on {env_id}",
                           file=sys.stderr)  # fmt: skip
                     del env_kwargs[n]
-        name = f"{policy.algo}:{args.model}"
+        name = f"{policy.algo}:{args.model}" + (f"/{model_file}" if model_file else "")
     else:
         env_id = args.env_id or "SWCF-v0"
         env_kwargs = {**reference_policy_env_kwargs(args.policy), **overrides}

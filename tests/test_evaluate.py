@@ -193,6 +193,47 @@ def test_cli_evaluate_model_writes_json(
     assert "CoM mm" in capsys.readouterr().out
 
 
+def test_cli_evaluate_model_file_reads_the_checkpoint_and_its_statistics(
+    swcf_run: tuple[Path, np.ndarray], tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """``--model-file checkpoints/rl_model_N_steps.zip`` loads that zip with the
+    ``rl_model_vecnormalize_N_steps.npz`` beside it: the same weights with shifted
+    observation statistics give other returns than ``model.zip``; a missing file and
+    ``--model-file`` without ``--model`` are usage errors naming it."""
+    import shutil
+
+    src, _ = swcf_run
+    run = tmp_path / "run"
+    shutil.copytree(src, run)
+    (run / "checkpoints").mkdir(exist_ok=True)
+    shutil.copy(run / "model.zip", run / "checkpoints" / "rl_model_7_steps.zip")
+    with np.load(run / "vecnormalize.npz", allow_pickle=False) as f:
+        stats = {k: f[k] for k in f.files}
+    stats = {k: (v + 0.5 if k == "obs_mean" else v) for k, v in stats.items()}
+    assert "obs_mean" in stats, sorted(stats)
+    np.savez(run / "checkpoints" / "rl_model_vecnormalize_7_steps.npz", **stats)
+
+    def returns(*extra: str) -> list[float]:
+        parser = argparse.ArgumentParser()
+        cmd_evaluate.add_arguments(parser)
+        out = tmp_path / f"e{len(list(tmp_path.iterdir()))}.json"
+        argv = ["--model", str(run), "--episodes", "1", "--json", str(out), *extra]
+        assert cmd_evaluate.run(parser.parse_args(argv)) == 0
+        return [e["return"] for e in json.loads(out.read_text())["episodes"]]
+
+    plain = returns()
+    assert returns("--model-file", "model.zip") == plain
+    assert returns("--model-file", "checkpoints/rl_model_7_steps.zip") != plain
+    capsys.readouterr()
+    for argv in (["--model", str(run), "--model-file", "nope.zip"],
+                 ["--policy", "pid", "--model-file", "model.zip"]):  # fmt: skip
+        parser = argparse.ArgumentParser()
+        cmd_evaluate.add_arguments(parser)
+        assert cmd_evaluate.run(parser.parse_args([*argv, "--episodes", "1"])) == 2
+        err = capsys.readouterr().err
+        assert "nope.zip" in err or "--model-file needs --model" in err, err
+
+
 @pytest.mark.parametrize("name", ["pid", "conventional"])
 def test_cli_evaluate_reference_policy(name: str, tmp_path: Path) -> None:
     parser = argparse.ArgumentParser()
