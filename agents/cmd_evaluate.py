@@ -19,7 +19,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     who = parser.add_mutually_exclusive_group(required=True)
     who.add_argument(
         "--model",
-        help="run folder of swcf train (model.zip, config.yaml) or pretrained:td3 (shipped)",
+        help="run folder of swcf train (model.zip, config.yaml) or pretrained:NAME "
+        "(shipped: sac, td3, ars)",
     )
     who.add_argument("--policy", choices=REFERENCE_POLICY_NAMES, help="a reference policy")
     parser.add_argument(

@@ -2,7 +2,7 @@
 item 4).
 
 Usage: ``python -m benchmarks.forest_courses [--seeds 20] [--policies pid conventional]
-[--models pretrained:td3] [--priors 5] [--out docs/benchmark]``; each policy runs the
+[--models pretrained:sac] [--priors 5] [--out docs/benchmark]``; each policy runs the
 courses of seeds 0…N−1 (a new course per seed), and the command writes
 ``forest_courses.json``, ``.md`` (success rate with its 95 % BCa interval, mean CoM
 fluctuation, per-seed success) and ``forest_courses.png`` (which course each policy
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--policies", nargs="*", default=["pid", "conventional"],
                     choices=["pid", "conventional", "pid_capped"],
                     help="reference policies")  # fmt: skip
-    ap.add_argument("--models", nargs="*", default=["pretrained:td3"],
+    ap.add_argument("--models", nargs="*", default=["pretrained:sac"],
                     help="run folders of swcf train (or pretrained:ALGO)")  # fmt: skip
     ap.add_argument("--priors", nargs="*", type=float, default=[],
                     help="prior gains K of fixed residuals (agents/residual.py)")  # fmt: skip

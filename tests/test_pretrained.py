@@ -1,6 +1,6 @@
-"""The shipped from-scratch agent (agents/pretrained/td3) loads by name with its frozen
-statistics, is checked against its SHA-256 manifest, and crosses the 300 mm step on the
-seeds its README claims."""
+"""The shipped from-scratch agents (agents/pretrained/td3, agents/pretrained/sac) load by
+name with their frozen statistics, are checked against their SHA-256 manifests, and cross
+the steps on the seeds their READMEs claim."""
 
 from __future__ import annotations
 
@@ -13,21 +13,26 @@ from manifest_check import assert_manifest_lists
 from agents.evaluate import evaluate_policy_episodes, load_model
 from agents.safe_load import MANIFEST_FILE, resolve_run_dir
 
-PRETRAINED = Path(__file__).resolve().parent.parent / "agents" / "pretrained" / "td3"
+PRETRAINED_ROOT = Path(__file__).resolve().parent.parent / "agents" / "pretrained"
+PRETRAINED = PRETRAINED_ROOT / "td3"
+FROM_SCRATCH = ("td3", "sac")
 LOADED_FILES = ("model.zip", "vecnormalize.npz", "config.yaml")
 
 
-def test_shipped_files_manifest_and_reproduction_command_are_there() -> None:
+@pytest.mark.parametrize("algo", FROM_SCRATCH)
+def test_shipped_files_manifest_and_reproduction_command_are_there(algo: str) -> None:
+    root = PRETRAINED_ROOT / algo
     for name in (*LOADED_FILES, "README.md", MANIFEST_FILE):
-        assert (PRETRAINED / name).is_file(), name
-    text = (PRETRAINED / "README.md").read_text(encoding="utf-8")
-    assert "swcf train --algo td3" in text and "--seed 0" in text and "pretrained:td3" in text
-    # an SB3 TD3 zip: actor, critics, their targets and both Adam states (float32)
-    assert (PRETRAINED / "model.zip").stat().st_size < 10_000_000
-    assert not list(PRETRAINED.glob("*.pkl")), "statistics ship as .npz, not pickles"
+        assert (root / name).is_file(), name
+    text = (root / "README.md").read_text(encoding="utf-8")
+    assert f"swcf train --algo {algo}" in text and "--seed 0" in text
+    assert f"pretrained:{algo}" in text
+    # an SB3 zip: actor, critics, their targets and the Adam states (float32)
+    assert (root / "model.zip").stat().st_size < 10_000_000
+    assert not list(root.glob("*.pkl")), "statistics ship as .npz, not pickles"
     # every loaded file is in the manifest, with its SHA-256 (hashlib, independently)
-    assert_manifest_lists(PRETRAINED, LOADED_FILES, MANIFEST_FILE)
-    assert resolve_run_dir("pretrained:td3").resolve() == PRETRAINED.resolve()
+    assert_manifest_lists(root, LOADED_FILES, MANIFEST_FILE)
+    assert resolve_run_dir(f"pretrained:{algo}").resolve() == root.resolve()
 
 
 def test_a_modified_shipped_file_is_refused(tmp_path: Path) -> None:
@@ -45,14 +50,14 @@ def test_a_modified_shipped_file_is_refused(tmp_path: Path) -> None:
 
 
 def test_unknown_pretrained_name_lists_the_shipped_ones() -> None:
-    with pytest.raises(ValueError, match=r"no pretrained agent 'sac'.*\['ars', 'td3'\]"):
-        load_model("pretrained:sac")
+    with pytest.raises(ValueError, match=r"no pretrained agent 'ppo'.*\['ars', 'sac', 'td3'\]"):
+        load_model("pretrained:ppo")
 
 
 def test_shipped_agent_crosses_300mm_on_the_claimed_seeds() -> None:
-    """Seeds 0–4 at 300 mm with the run's own env keywords (2 ms physics), as the README's
-    benchmark runs it: every seed crosses. No null baseline crosses at all (the null
-    suite), so a broken loader (normalisation, action map) fails this."""
+    """TD3, seeds 0–4 at 300 mm with the run's own env keywords (2 ms physics), as the
+    README's benchmark runs it: every seed crosses. No null baseline crosses at all (the
+    null suite), so a broken loader (normalisation, action map) fails this."""
     loaded = load_model("pretrained:td3")
     assert loaded.env_kwargs.get("physics_timestep") == pytest.approx(0.002)
     result = evaluate_policy_episodes(
@@ -60,6 +65,21 @@ def test_shipped_agent_crosses_300mm_on_the_claimed_seeds() -> None:
         episodes=5, seed=0,
     )  # fmt: skip
     assert sum(e["success"] for e in result["episodes"]) == 5
+
+
+def test_shipped_sac_crosses_the_411mm_limit_step_on_the_claimed_seeds() -> None:
+    """SAC, seeds 0–4 at the paper's 411.1 mm limit step, its own 2 ms physics and the
+    default reset noise: its README claims 20 of seeds 0–19; at least 4 of 0–4 must cross
+    (the limit step decides a seed on the last bits of the contact arithmetic, which
+    differ across CPUs: docs/reliability.md). No null baseline crosses any."""
+    loaded = load_model("pretrained:sac")
+    assert loaded.algo == "sac"
+    assert loaded.env_kwargs.get("physics_timestep") == pytest.approx(0.002)
+    result = evaluate_policy_episodes(
+        loaded, "SWCF-v0", {**loaded.env_kwargs, "obstacle_height": 0.4111},
+        episodes=5, seed=0,
+    )  # fmt: skip
+    assert sum(bool(e["success"]) for e in result["episodes"]) >= 4
 
 
 def test_evaluate_on_the_forest_drops_the_models_step_height(capsys) -> None:
