@@ -438,6 +438,7 @@ def test_zero_residual_class_is_a_policy_factory_and_k0_gives_the_pid() -> None:
     assert a["return"] == b["return"] != 0.0
 
 
+@pytest.mark.extras  # pretrained:ars is an sb3-contrib ARS model (the train extra)
 def test_residual_vs_pid_evaluates_the_shipped_agent_in_its_own_env() -> None:
     """``pretrained:ars`` runs on the residual env with the run's keywords (its scale,
     prior gain and observation flags) but at the evaluation's default reset noise and
