@@ -76,6 +76,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def evaluate_from_args(args: argparse.Namespace) -> dict[str, Any]:
     """Build the policy and env kwargs from the options and run the evaluation."""
     from agents.evaluate import (
+        MODEL_FILE,
         evaluate_policy_episodes,
         load_model,
         reference_policy_env_kwargs,
@@ -99,9 +100,7 @@ def evaluate_from_args(args: argparse.Namespace) -> dict[str, Any]:
     if args.model is None and model_file is not None:
         raise ValueError("--model-file needs --model (a run folder)")
     if args.model is not None:
-        policy: Any = load_model(
-            args.model, trust=args.trust, **({"model_file": model_file} if model_file else {})
-        )
+        policy: Any = load_model(args.model, trust=args.trust, model_file=model_file or MODEL_FILE)
         env_id = args.env_id or policy.env_id
         from agents.residual import evaluation_kwargs
 

@@ -77,7 +77,11 @@ def model_arrays(path: Path) -> dict[str, np.ndarray]:
 def compare(a: Path, b: Path) -> list[tuple[str, float]]:
     """(name, largest absolute difference) of every entry not bitwise equal between the
     two models; ``inf`` where an entry is in one only or the shapes differ."""
-    x, y = model_arrays(a), model_arrays(b)
+    return differences(model_arrays(a), model_arrays(b))
+
+
+def differences(x: dict[str, np.ndarray], y: dict[str, np.ndarray]) -> list[tuple[str, float]]:
+    """:func:`compare` on two :func:`model_arrays` results."""
     diffs = []
     for name in sorted(set(x) | set(y)):
         if name not in x or name not in y or x[name].shape != y[name].shape:
@@ -98,16 +102,16 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         a, b = model_zip(args.a), model_zip(args.b)
-        diffs = compare(a, b)
-        n = len(model_arrays(a))
+        x = model_arrays(a)
+        diffs = differences(x, model_arrays(b))
     except (FileNotFoundError, ValueError) as exc:
         ap.error(str(exc))
     for name, d in diffs:
         print(f"{name}: max |a - b| = {d:.3e}")
     if diffs:
-        print(f"{len(diffs)} of {n} entries differ ({a} vs {b})")
+        print(f"{len(diffs)} of {len(x)} entries differ ({a} vs {b})")
         return 1
-    print(f"bitwise equal: all {n} entries ({a} vs {b})")
+    print(f"bitwise equal: all {len(x)} entries ({a} vs {b})")
     return 0
 
 

@@ -225,13 +225,14 @@ def test_cli_evaluate_model_file_reads_the_checkpoint_and_its_statistics(
     assert returns("--model-file", "model.zip") == plain
     assert returns("--model-file", "checkpoints/rl_model_7_steps.zip") != plain
     capsys.readouterr()
-    for argv in (["--model", str(run), "--model-file", "nope.zip"],
-                 ["--policy", "pid", "--model-file", "model.zip"]):  # fmt: skip
+    for argv, message in ((["--model", str(run), "--model-file", "nope.zip"], "nope.zip"),
+                          (["--policy", "pid", "--model-file", "model.zip"],
+                           "--model-file needs --model")):  # fmt: skip
         parser = argparse.ArgumentParser()
         cmd_evaluate.add_arguments(parser)
         assert cmd_evaluate.run(parser.parse_args([*argv, "--episodes", "1"])) == 2
         err = capsys.readouterr().err
-        assert "nope.zip" in err or "--model-file needs --model" in err, err
+        assert message in err, err
 
 
 @pytest.mark.parametrize("name", ["pid", "conventional"])
