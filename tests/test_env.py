@@ -279,7 +279,17 @@ def test_observation_noise_is_seeded_and_off_by_default() -> None:
     o2, _ = noisy.reset(seed=5)
     assert np.array_equal(o1, o2)  # reproducible with the seed
     assert not np.array_equal(o1, o_clean)
-    assert np.allclose(o1, o_clean, rtol=0.5, atol=1e-2)  # noise is relative, not wild
+    # the documented law: obs + 0.05·max(|obs|, 1e-3)·N(0, 1) per entry, so the standardised
+    # deviations, pooled over ten resets, have mean 0 and standard deviation 1
+    z = []
+    for seed in range(10):
+        o_c, _ = clean.reset(seed=seed)
+        o_n, _ = noisy.reset(seed=seed)
+        z.append((o_n.astype(float) - o_c) / (0.05 * np.abs(o_c.astype(float)).clip(1e-3)))
+    z = np.concatenate(z)
+    assert z.size >= 300
+    assert 0.9 <= z.std() <= 1.1, z.std()
+    assert abs(z.mean()) < 0.15, z.mean()
     clean.close()
     noisy.close()
 

@@ -2,8 +2,9 @@
 
 * The rig (one MuJoCo slider of Table 2's mass per cylinder, the env's coupling code):
   its identified velocity-per-volt response is G1·G2·s of Table 2, ZOH-discretised —
-  resonance within 3 % of ω_h, damping within ±0.01 of ξ_h, magnitude within 1 dB and
-  phase within 5° over 0.1–2 ω_h — at 1 ms and at the 2 ms option.
+  resonance within 0.5 % of ω_h, damping within 5 % of ξ_h, magnitude within 0.3 dB and
+  phase within 2° over 0.1–2 ω_h — at 1 ms and at the 2 ms option (the issue asks 3 %,
+  ±0.01, 1 dB and 5°).
 * The loop's ingredients in place: the reflected mass equals a unit-force experiment,
   the lever arm equals the tendon Jacobian.
 * Volume balance of a held cylinder: A_p·Δx + V_t/(4β_e)·Δp = −K_ce·∫p dt.
@@ -45,10 +46,12 @@ def test_rig_response_is_table2_transfer_function(rig: dict, mech: str) -> None:
     f = rig[mech]
     wh = math.sqrt(4 * BETA * AP[mech] ** 2 / (MASS[mech] * VT[mech]))
     zh = KCE / AP[mech] * math.sqrt(MASS[mech] * BETA / VT[mech])
-    assert f["omega_peak_rad_s"] == pytest.approx(wh, rel=0.03)
-    assert abs(f["zeta_identified"] - zh) <= 0.01
-    assert f["max_mag_err_db"] <= 1.0
-    assert f["max_phase_err_deg"] <= 5.0
+    # the issue's acceptance bounds are 3 %, ±0.01, 1 dB and 5°; ξ_h is only 0.0095-0.044,
+    # so the damping is held to 5 % of itself and the rest to a fifth of those bounds
+    assert f["omega_peak_rad_s"] == pytest.approx(wh, rel=5e-3)
+    assert f["zeta_identified"] == pytest.approx(zh, rel=0.05)
+    assert f["max_mag_err_db"] <= 0.3
+    assert f["max_phase_err_deg"] <= 2.0
     assert f["band_top_rad_s"] >= min(2.0 * wh, 0.9 * math.pi / 0.002)
 
 

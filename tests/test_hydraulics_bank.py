@@ -144,8 +144,8 @@ def test_energy_does_not_grow_at_end_stop() -> None:
 @pytest.mark.parametrize("dt", [1e-3, 2e-3])
 def test_free_oscillation_has_the_physical_frequency_and_damping(dt: float) -> None:
     """Valve shut, no friction, pistons of Table 2's masses kicked at 10 mm/s: the oil
-    column rings at ω_h = sqrt(4 β_e A_p²/(m V_t)) (within 1 %) and decays with
-    ξ_h = (K_ce/A_p)·sqrt(m β_e/V_t) (within ±0.005) at both offered physics steps — a
+    column rings at ω_h = sqrt(4 β_e A_p²/(m V_t)) (within 0.5 %) and decays with
+    ξ_h = (K_ce/A_p)·sqrt(m β_e/V_t) (within 5 % of ξ_h) at both offered physics steps — a
     backward-Euler oil spring would add ≈ ω_h·dt/2 = 0.45 (AC at 1 ms)."""
     sim = StandaloneCylinders(dt, friction=False, end_stops=False)
     sim.reset(velocity_m_s=np.full(6, 0.01))
@@ -163,8 +163,8 @@ def test_free_oscillation_has_the_physical_frequency_and_damping(dt: float) -> N
         c1, c2 = np.linalg.lstsq(np.column_stack([x[1:-1], x[:-2]]), x[2:], rcond=None)[0]
         pole = np.log(complex(np.roots([1.0, -c1, -c2])[0])) / dt
         w_fit, z_fit = abs(pole), -pole.real / abs(pole)
-        assert w_fit == pytest.approx(wh, rel=0.01), (mech, dt, w_fit, wh)
-        assert abs(z_fit - zh) <= 0.005, (mech, dt, z_fit, zh)
+        assert w_fit == pytest.approx(wh, rel=5e-3), (mech, dt, w_fit, wh)
+        assert z_fit == pytest.approx(zh, rel=0.05), (mech, dt, z_fit, zh)
 
 
 def test_bounded_long_run_with_friction_and_random_commands() -> None:

@@ -315,7 +315,9 @@ def test_x_velocity_integrates_to_the_x_displacement() -> None:
         dx += 0.5 * (v_prev + info["x_velocity"]) * e.unwrapped.dt
         v_prev = info["x_velocity"]
     assert info["x_position"] - x0 > 0.5
-    assert dx == pytest.approx(info["x_position"] - x0, rel=0.05)
+    # the trapezoid rule at the 20 ms control step errs by ≈ 5e-4 here; a velocity of another
+    # point of the chassis, or one per control period late, misses by more than 2e-3
+    assert dx == pytest.approx(info["x_position"] - x0, rel=2e-3)
     e.close()
 
 

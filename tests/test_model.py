@@ -165,11 +165,15 @@ def test_settles_on_flat_ground(flat):
     stance = depth + A.wheel_radius
     base_z = d.site_xpos[h.base_site_id, 2]
     sag = stance - base_z
-    assert abs(sag) < 5e-3, f"sag {sag * 1e3:.2f} mm"
+    # MuJoCo's impedance sag (docs/assumptions.md, tyre_contact_impedance): (1 − d)/d · g/k
+    # with k = K/(M/6), ≈ 0.5 mm; rigid contacts give 0, real tyres' W/K ≈ 4.4 mm
+    d_imp = A.tyre_contact_impedance
+    expected = (1 - d_imp) / d_imp * 9.81 / (A.tyre_vertical_stiffness / (total_mass() / 6))
+    assert abs(sag - expected) < 0.05e-3, f"sag {sag * 1e3:.3f} mm vs {expected * 1e3:.3f} mm"
     fn = wheel_normal_forces(m, d)
     assert np.all(fn > 0.1 * fn.mean()), fn
     # the compliant tyres (ζ ≈ 0.35) under held legs: at rest, the weight carried
-    assert fn.sum() == pytest.approx(total_mass() * 9.81, rel=0.025)
+    assert fn.sum() == pytest.approx(total_mass() * 9.81, rel=1e-3)
     np.testing.assert_allclose(fn[0::2], fn[1::2], rtol=1e-3)  # left = right
     assert np.abs(d.qvel).max() < 1e-4  # m/s, rad/s (pyramidal cones: 0.016)
     assert not h.body_terrain_contact(m, d)
