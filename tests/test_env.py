@@ -10,6 +10,7 @@ import pytest
 
 import swcf_env  # noqa: F401  (registers the envs)
 from swcf_env import kinematics as kin
+from swcf_env.physics import CYLINDER_MECHANISMS
 
 
 @pytest.fixture(scope="module")
@@ -156,6 +157,16 @@ def test_info_has_contract_keys(env: gym.Env) -> None:
         assert np.shape(info[key]) == shape
     assert isinstance(info["is_success"], bool)
     assert isinstance(info["x_position"], float)
+    # the values are what they claim: the MuJoCo hinge angles follow the paper's cosine law
+    # of the cylinder lengths (MuJoCo's tendon lengths are those of the step's start, 1 ms
+    # of motion: ≈ 2e-4 rad; a swapped or offset mechanism is off by > 0.1 rad) ...
+    law = [float(kin.cylinder_to_angle(m, x)) for m, x in
+           zip(CYLINDER_MECHANISMS, info["cylinder_length_m"], strict=True)]  # fmt: skip
+    np.testing.assert_allclose(info["joint_angle_rad"], law, atol=5e-4)
+    # ... and the centre of mass is the mass-weighted mean of the bodies' centres
+    m, d = env.unwrapped.model, env.unwrapped.data
+    com = (m.body_mass[1:, None] * d.xipos[1:]).sum(axis=0) / m.body_mass[1:].sum()
+    np.testing.assert_allclose(info["com_position_m"], com, atol=1e-9)
 
 
 def test_all_six_wheels_carry_load_at_rest(env: gym.Env) -> None:
