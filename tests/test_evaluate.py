@@ -18,6 +18,8 @@ from agents.evaluate import (
     aggregate_episodes,
     evaluate_policy_episodes,
     load_model,
+    reference_policy_env_kwargs,
+    reference_policy_factory,
     rollout_traces,
     to_jsonable,
 )
@@ -173,6 +175,14 @@ def test_rollout_traces_shapes(swcf_run: tuple[Path, np.ndarray]) -> None:
     assert tr["wheel_normal_force_n"].shape == (n + 1, 6)
     assert tr["action"].shape == (n, 6)
     assert tr["episode"]["length"] == n
+    # the series are the episode's own: its rewards add up to its return, and the first row
+    # is the seeded reset's info
+    assert float(np.sum(tr["reward"])) == pytest.approx(tr["episode"]["return"], abs=1e-5)
+    env = gym.make("SWCF-v0", **loaded.env_kwargs)
+    _, info = env.reset(seed=0)
+    env.close()
+    np.testing.assert_array_equal(tr["com_position_m"][0], info["com_position_m"])
+    np.testing.assert_array_equal(tr["wheel_normal_force_n"][0], info["wheel_normal_force_n"])
 
 
 def test_cli_evaluate_model_writes_json(
@@ -245,6 +255,11 @@ def test_cli_evaluate_reference_policy(name: str, tmp_path: Path) -> None:
     assert cmd_evaluate.run(args) == 0
     data = json.loads(out.read_text())
     assert data["policy"] == name and data["episodes"][0]["has_metrics"]
+    # the CLI's episode is the library's: the same policy, env keywords and seed
+    kw = {**reference_policy_env_kwargs(name), "max_episode_steps": 60}
+    direct = evaluate_policy_episodes(reference_policy_factory(name), "SWCF-v0", kw, episodes=1)
+    for key in ("return", "length", "com_fluctuation_mm", "swing_x_deg", "swing_z_deg"):
+        assert data["episodes"][0][key] == direct["episodes"][0][key], key
 
 
 def _pid_evaluation(tmp_path: Path, episodes: int, *extra: str) -> dict:
