@@ -22,6 +22,7 @@ from agents.benchmark import (
     find_run,
     run_benchmark,
 )
+from agents.evaluate import evaluate_policy_episodes, reference_policy_factory
 from agents.train import parse_block, train
 
 
@@ -174,6 +175,13 @@ def test_benchmark_cli_end_to_end(tmp_path: Path) -> None:
         assert set(r["ci"]["success"]) == {"mean", "lo", "hi", "n", "method"}
         assert r["ci"]["success"]["method"] == DEGENERATE_TOO_FEW  # one seed: no interval
         assert r["aggregate"]["n_episodes"] == 1
+        assert r["aggregate"]["success_rate"] == 0.0  # 30 steps (0.6 s) cross nothing
+    # each cell is the library's evaluation of that policy with the env keywords it reports
+    pid = next(r for r in report["results"] if (r["policy"], r["height_mm"]) == ("pid", 300.0))
+    direct = evaluate_policy_episodes(reference_policy_factory("pid"), "SWCF-v0",
+                                      pid["env_kwargs"], episodes=1, seed=0)  # fmt: skip
+    assert pid["episodes"][0]["return"] == direct["episodes"][0]["return"]
+    assert pid["episodes"][0]["length"] == direct["episodes"][0]["length"] == 30
 
     md = (out / "benchmark.md").read_text()
     for name in ("ppo", "sac", "pid", "conventional"):
