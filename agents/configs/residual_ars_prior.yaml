@@ -10,17 +10,18 @@
 #   swcf config residual_ars_prior > residual_ars_prior.yaml
 #   swcf train --algo ars --config residual_ars_prior.yaml --env-id SWCF-Residual-v0 \
 #     --seed 0 --out runs/residual_ars_prior --eval-freq 70400 --eval-episodes 2
-# Every candidate is scored on one 300 mm episode without reset noise (the same episode
-# for all, so candidates differ by their weights alone) by the episode's metric score,
-# paid at its end (metric_reward: 1000·success − CoM fluctuation (mm) − 5·pitch swing
-# (deg) − 5·roll swing (deg)); 411.1 mm is evaluated, not trained. No observation
-# normalisation: the commands are in [−1, 1] already, and early running statistics of a
-# command that is constant for a while blow its entries up to the clip. Small steps
-# (noise and learning rate 0.002): the open loop corrects nothing, and a weight noise of
-# 0.005 already loses 411.1 mm on some seeds. n_envs: worker processes evaluating the
-# candidates (one per core here).
+# Every candidate is scored on two noise-free episodes, one at 300 mm and one at 411.1 mm
+# (obstacle_heights: each worker's env takes the next height at each episode, and
+# n_eval_episodes 2 gives every candidate one of each), by the episodes' mean metric
+# score, paid at each episode's end (metric_reward: 1000·success − CoM fluctuation (mm) −
+# 5·pitch swing (deg) − 5·roll swing (deg)). An agent scored at 300 mm only crossed
+# 411.1 mm on 3 of 20 seeds (docs/training.md). No observation normalisation: the commands
+# are in [−1, 1] already, and early running statistics of a command that is constant for
+# a while blow its entries up to the clip. Small steps (noise and learning rate 0.002):
+# the open loop corrects nothing, and a weight noise of 0.005 already loses 411.1 mm on
+# some seeds. n_envs: worker processes evaluating the candidates (one per core here).
 SWCF-Residual-v0:
-  n_timesteps: !!float 7e5
+  n_timesteps: !!float 1.5e6
   policy: LinearPolicy
   n_envs: 2
   normalize: false
@@ -28,11 +29,12 @@ SWCF-Residual-v0:
   n_top: 2
   delta_std: 0.002
   learning_rate: 0.002
-  n_eval_episodes: 1
+  n_eval_episodes: 2
   zero_policy: true
   policy_kwargs: "dict(with_bias=True)"
   env_kwargs:
     obstacle_height: 0.30
+    obstacle_heights: [0.30, 0.4111]
     reset_noise_scale: 0.0
     residual_scale: 0.2
     prior_gain: 5.0

@@ -7,7 +7,7 @@ command:
 - --algo
 - ars
 - --config
-- agents/configs/residual_ars_prior.yaml
+- residual_ars_both.yaml
 - --env-id
 - SWCF-Residual-v0
 - --eval-episodes
@@ -16,16 +16,16 @@ command:
 - '70400'
 - --no-progress-bar
 - --out
-- runs/residual_ars_prior
+- runs/residual_ars_both
 - --save-freq
-- '50000'
+- '100000'
 - --seed
 - '0'
 - --vec-env
 - subproc
 - --verbose
 - '1'
-config_file: agents/configs/residual_ars_prior.yaml
+config_file: residual_ars_both.yaml
 resumed_from: null
 tensorboard: false
 versions:
@@ -36,7 +36,7 @@ versions:
   numpy: 2.4.6
   swcf_env: 0.1.0
 hyperparams:
-  n_timesteps: 700000.0
+  n_timesteps: 1500000.0
   policy: LinearPolicy
   n_envs: 2
   normalize: false
