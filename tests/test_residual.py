@@ -282,6 +282,31 @@ def test_cycle_obstacle_heights_counts_episodes_not_resets() -> None:
     assert seen == [0.30, 0.30, 0.4111, 0.4111, 0.30]
 
 
+def test_two_evaluation_episodes_give_each_candidate_both_heights() -> None:
+    """The shipped ARS config's scoring: SB3's ``evaluate_policy`` with
+    ``n_eval_episodes=2`` on a worker's one-env VecEnv (as sb3-contrib's ``AsyncEval`` runs
+    it) scores every candidate, call after call, on one episode of each height."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from agents.policies import ZeroAction
+
+    vec = DummyVecEnv([lambda: make_residual_env(obstacle_heights=[0.30, 0.4111],
+                                                 max_episode_steps=4, **NOISE)])  # fmt: skip
+    zero = ZeroAction(vec.envs[0])
+    seen: list[list[float]] = []
+
+    def record(loc: dict, _glob: dict) -> None:
+        if not loc["done"]:  # after the last step the env has auto-reset to the next
+            seen[-1].append(vec.envs[0].unwrapped.obstacle_height)
+
+    for _ in range(3):  # three candidates in turn
+        seen.append([])
+        evaluate_policy(zero, vec, n_eval_episodes=2, callback=record, warn=False)
+        assert sorted(set(seen[-1])) == [0.30, 0.4111] and len(seen[-1]) == 6, seen
+    vec.close()
+
+
 def test_metric_reward_pays_the_episode_score_at_the_end_only() -> None:
     """EpisodeMetricReward: 0 on every step but the last, which pays 1000·success − CoM
     fluctuation (mm) − 5·(pitch + roll swing) (deg) of the episode's metrics; the env's
