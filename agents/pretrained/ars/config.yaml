@@ -7,7 +7,7 @@ command:
 - --algo
 - ars
 - --config
-- residual_ars_both.yaml
+- residual_ars_prior.yaml
 - --env-id
 - SWCF-Residual-v0
 - --eval-episodes
@@ -16,16 +16,16 @@ command:
 - '70400'
 - --no-progress-bar
 - --out
-- runs/residual_ars_both
+- runs/residual_ars_prior
 - --save-freq
-- '100000'
+- '50000'
 - --seed
 - '0'
 - --vec-env
 - subproc
 - --verbose
 - '1'
-config_file: residual_ars_both.yaml
+config_file: residual_ars_prior.yaml
 resumed_from: null
 tensorboard: false
 versions:
