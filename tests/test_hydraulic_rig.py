@@ -20,6 +20,7 @@ import control
 import mujoco
 import numpy as np
 import pytest
+from table2 import AP, BETA, KCE, MASS, VT, hand_wh, hand_xih
 
 from swcf_env import kinematics as kin
 from swcf_env.coupling import tendon_jacobian
@@ -28,12 +29,6 @@ from swcf_env.params import HYDRAULICS
 from swcf_env.physics import CYLINDER_MECHANISMS, ChassisPhysics
 from swcf_env.rig import rig_figures
 from swcf_env.terrain import FlatTerrain
-
-# Table 2, typed from the paper
-KCE, BETA = 4.5e-12, 7.0e8
-MASS = {"AC": 80.0, "DF": 65.0, "KL": 150.0}
-AP = {"AC": 3.75e-3, "DF": 8.0e-4, "KL": 5.1e-3}
-VT = {"AC": 6.0e-4, "DF": 7.5e-4, "KL": 9.0e-4}
 
 
 @pytest.fixture(scope="module", params=[None, 0.002], ids=["1ms", "2ms"])
@@ -44,8 +39,7 @@ def rig(request: pytest.FixtureRequest) -> dict:
 @pytest.mark.parametrize("mech", ["AC", "DF", "KL"])
 def test_rig_response_is_table2_transfer_function(rig: dict, mech: str) -> None:
     f = rig[mech]
-    wh = math.sqrt(4 * BETA * AP[mech] ** 2 / (MASS[mech] * VT[mech]))
-    zh = KCE / AP[mech] * math.sqrt(MASS[mech] * BETA / VT[mech])
+    wh, zh = hand_wh(mech), hand_xih(mech)
     # the acceptance bounds are 3 %, ±0.01, 1 dB and 5°; ξ_h is only 0.0095-0.044,
     # so the damping is held to 5 % of itself and the rest to a fifth of those bounds
     assert f["omega_peak_rad_s"] == pytest.approx(wh, rel=5e-3)

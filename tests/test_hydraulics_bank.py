@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import math
-
 import control
 import numpy as np
 import pytest
+from table2 import AP, KCE, KQ, hand_wh, hand_xih
 
 from swcf_env.hydraulics import (
     MECHANISM_ORDER,
@@ -17,11 +16,6 @@ from swcf_env.hydraulics import (
 )
 from swcf_env.params import ASSUMPTIONS, GEOMETRY
 
-# Table 2 values typed from the paper, for hand references
-KQ, KCE, BETA = 2.4, 4.5e-12, 7.0e8
-MASS = {"AC": 80.0, "DF": 65.0, "KL": 150.0}
-AP = {"AC": 3.75e-3, "DF": 8.0e-4, "KL": 5.1e-3}
-VT = {"AC": 6.0e-4, "DF": 7.5e-4, "KL": 9.0e-4}
 AP6 = np.array([AP[m] for m in MECHANISM_ORDER])
 PS = ASSUMPTIONS.supply_pressure
 
@@ -156,8 +150,7 @@ def test_free_oscillation_has_the_physical_frequency_and_damping(dt: float) -> N
         v[k] = sim.v
     for j in (0, 2, 4):
         mech = MECHANISM_ORDER[j]
-        wh = math.sqrt(4 * BETA * AP[mech] ** 2 / (MASS[mech] * VT[mech]))
-        zh = (KCE / AP[mech]) * math.sqrt(MASS[mech] * BETA / VT[mech])
+        wh, zh = hand_wh(mech), hand_xih(mech)
         # Prony: a sampled damped mode obeys v[k+1] = c1 v[k] + c2 v[k-1] exactly
         x = v[:, j]
         c1, c2 = np.linalg.lstsq(np.column_stack([x[1:-1], x[:-2]]), x[2:], rcond=None)[0]

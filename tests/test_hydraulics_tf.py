@@ -8,17 +8,14 @@ import control
 import numpy as np
 import pytest
 from scipy.optimize import brentq
+from table2 import AP, KQ, hand_wh, hand_xih
 
 from swcf_env.hydraulics import transfer as T  # noqa: N812
 from swcf_env.hydraulics.report import PRINTED_MARGINS, PRINTED_OPEN_LOOP
 from swcf_env.params import HYDRAULICS
 
-# Table 2, typed from the paper (independent of swcf_env.params)
+# Table 2, typed from the paper (independent of swcf_env.params); the cylinder's in table2
 M_ARM, KI, KY, KS, R, L, XI_M = 0.5, 192.5, 570.0, 1.0e4, 30.0, 6.6e-2, 0.69
-KQ, KCE, BETA = 2.4, 4.5e-12, 7.0e8
-MASS = {"AC": 80.0, "DF": 65.0, "KL": 150.0}
-AP = {"AC": 3.75e-3, "DF": 8.0e-4, "KL": 5.1e-3}
-VT = {"AC": 6.0e-4, "DF": 7.5e-4, "KL": 9.0e-4}
 K_LEG = {"AC": 4.50, "DF": 3.77, "KL": 4.77}
 GM_TARGET = {"AC": 10.0, "DF": 6.22, "KL": 10.0}
 PM_PRINTED = {"AC": 58.3, "DF": 56.7, "KL": 58.5}
@@ -27,14 +24,6 @@ MECHS = ("AC", "DF", "KL")
 
 def hand_wm() -> float:
     return math.sqrt((KS + KY) / M_ARM)
-
-
-def hand_wh(m: str) -> float:
-    return math.sqrt(4 * BETA * AP[m] ** 2 / (MASS[m] * VT[m]))
-
-
-def hand_xih(m: str) -> float:
-    return KCE / AP[m] * math.sqrt(MASS[m] * BETA / VT[m])
 
 
 def hand_plant(m: str, w: np.ndarray) -> np.ndarray:

@@ -6,6 +6,7 @@ import json
 import math
 
 import pytest
+from table2 import hand_wh
 
 from agents.cli import main
 from swcf_env import reproduction
@@ -40,12 +41,10 @@ def test_paper_json_has_required_keys(capsys: pytest.CaptureFixture[str]) -> Non
     # rig's resonance at ω_h = sqrt(4 β_e A_p²/(m V_t)) of Table 2
     for key, stroke in (("theta1_deg_at_AC_min", 250.0), ("theta1_deg_at_AC_max", 350.0)):
         cos_abc = (267.42**2 + 348.5**2 - stroke**2) / (2 * 267.42 * 348.5)
-        assert data[key]["ours"] == pytest.approx(math.degrees(math.acos(cos_abc)) - 12.6)
+        assert data[key]["ours"] == pytest.approx(math.degrees(math.acos(cos_abc)) + 9.9 - 22.5)
     assert data["front_max_crossing_height_mm"]["ours"] == pytest.approx(411.1, abs=1.0)
-    table2 = {"AC": (80.0, 3.75e-3, 6.0e-4), "DF": (65.0, 8.0e-4, 7.5e-4),
-              "KL": (150.0, 5.1e-3, 9.0e-4)}  # fmt: skip
-    for mech, (mass, area, volume) in table2.items():
-        wh = math.sqrt(4 * 7.0e8 * area**2 / (mass * volume))
+    for mech in ("AC", "DF", "KL"):
+        wh = hand_wh(mech)
         assert data["hydraulic_rig"][mech]["omega_peak_rad_s"] == pytest.approx(wh, rel=5e-3)
 
 
