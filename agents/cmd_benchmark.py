@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents.cli_types import positive_int, seed_type
+from agents.cli_types import nonneg_float, positive_int, seed_type
 from agents.cmd_train import ALGO_NAMES
 
 HEIGHTS_MM = (100.0, 200.0, 300.0, 411.1, 450.0)
@@ -61,10 +61,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--reset-noise",
-        type=float,
+        type=nonneg_float,
         default=None,
+        metavar="RAD",
         help="reset_noise_scale (rad) of every env (default: the env's own, 0.01 rad, "
-        "so that seeds differ)",
+        "so that seeds differ; 0: every seed the same start pose)",
     )
     parser.add_argument(
         "--no-pretrained", action="store_true", help="do not look in agents/pretrained/"
@@ -79,7 +80,9 @@ def run(args: argparse.Namespace) -> int:
 
     from agents.benchmark import run_benchmark
 
-    overrides: dict = {"reset_noise_scale": args.reset_noise} if args.reset_noise else {}
+    overrides: dict = {}
+    if args.reset_noise is not None:
+        overrides["reset_noise_scale"] = args.reset_noise
     if args.max_episode_steps:
         overrides["max_episode_steps"] = args.max_episode_steps
     try:

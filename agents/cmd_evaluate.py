@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from agents.cli_types import positive_int, seed_type
+from agents.cli_types import nonneg_float, positive_int, seed_type
 
 REFERENCE_POLICY_NAMES = ("conventional", "pid", "pid_capped", "servo")
 """Keys of :data:`agents.evaluate.REFERENCE_POLICIES` (no SB3 import for ``--help``)."""
@@ -49,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--reset-noise",
-        type=float,
+        type=nonneg_float,
         default=None,
         metavar="RAD",
         help="leg-angle reset noise, rad (env default: Assumptions.reset_angle_noise; 0: "
@@ -91,8 +91,6 @@ def evaluate_from_args(args: argparse.Namespace) -> dict[str, Any]:
     if args.max_episode_steps is not None:
         overrides["max_episode_steps"] = args.max_episode_steps
     if getattr(args, "reset_noise", None) is not None:
-        if not args.reset_noise >= 0.0:
-            raise SystemExit(f"--reset-noise must be ≥ 0 rad, got {args.reset_noise!r}")
         overrides["reset_noise_scale"] = args.reset_noise
     if getattr(args, "physics_timestep_ms", None) is not None:
         overrides["physics_timestep"] = args.physics_timestep_ms / 1000.0

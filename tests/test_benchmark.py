@@ -210,3 +210,30 @@ def test_robustness_markdown_names_the_command_that_wrote_it(tmp_path, monkeypat
     assert (
         "`python -m benchmarks.robustness pretrained:ars --seeds 2 --no-baselines --name x`" in head
     )
+
+
+def _pid_returns(tmp_path: Path, *extra: str) -> tuple[dict, list[float]]:
+    """The PID cell of a 2-seed, 10-step benchmark at 300 mm: its env keywords and returns."""
+    out = tmp_path / "bench"
+    parser = argparse.ArgumentParser()
+    cmd_benchmark.add_arguments(parser)
+    args = parser.parse_args(["--algos", "ppo", "--models-dir", str(tmp_path / "none"),
+                              "--heights-mm", "300", "--seeds", "2", "--out", str(out),
+                              "--max-episode-steps", "10", "--no-pretrained", "--no-plots",
+                              "--no-progress-bar", *extra])  # fmt: skip
+    assert cmd_benchmark.run(args) == 0
+    report = json.loads((out / "benchmark.json").read_text())
+    (cell,) = [r for r in report["results"] if r["policy"] == "pid"]
+    return cell["env_kwargs"], [e["return"] for e in cell["episodes"]]
+
+
+def test_benchmark_reset_noise_zero_reaches_every_env(tmp_path: Path) -> None:
+    """``--reset-noise 0`` (falsy, yet given) reaches the env: the two seeds start from one
+    leg pose, their returns agree to rounding, while the default noise (0.01 rad) spreads
+    them by far more."""
+    kwargs, zero = _pid_returns(tmp_path, "--reset-noise", "0")
+    assert kwargs["reset_noise_scale"] == 0.0
+    default_kwargs, noisy = _pid_returns(tmp_path)
+    assert "reset_noise_scale" not in default_kwargs
+    assert zero[0] == pytest.approx(zero[1], rel=1e-9)
+    assert abs(noisy[0] - noisy[1]) > 1e-4 * abs(noisy[0]), noisy
