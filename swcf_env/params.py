@@ -271,8 +271,10 @@ class Assumptions:
     over; at the edge it lets a wheel placed high on the edge by the legs climb.  With the
     elliptic friction cones (exact μ) 1.0 let a constant leg pose's wheels climb 300 mm on
     traction (4 of 5 seeds; issue #15: the legs must be needed); at 0.7 no null baseline
-    crosses while the PID sequence crosses 300 and 411.1 mm on 5 of 5 seeds
-    (tests/test_null_baselines.py, tests/test_policies.py)."""
+    crosses (tests/test_null_baselines.py) while the PID sequence crosses 300 mm on every
+    seed and 411.1 mm on 5 of seeds 0–4 on the machine that chose the value, 3 of them on
+    an AMD EPYC (14 of 0–19; a last-bit matter at the limit step: docs/reliability.md;
+    tests/test_policies.py asserts at least 12 of 20)."""
     rolling_resistance: float = 0.025
     """Rolling-resistance coefficient (paper §4.2, §6), 1 (force per normal force)."""
     supply_pressure: float = 16.0e6
@@ -320,7 +322,8 @@ class Assumptions:
     full 1500 N*m at 0.3 rad/s error, as a hub motor gives its stall torque (at kv =
     1000 and 1.25 rad/s it got 1250 N*m); rolling resistance (~14 N*m per wheel) costs
     < 0.3 % of the speed. Integrated implicitly (implicitfast), so it is stable at
-    dt = 1 ms despite the 1.35 kg*m^2 wheel."""
+    dt = 1 ms although kv*dt/I = 2.1 on the wheel's 2.4 kg*m^2 axle inertia (explicit
+    Euler needs < 2)."""
 
     def replace(self, **changes: object) -> Assumptions:
         """Return a copy with ``changes``; unknown names raise ``TypeError``."""
