@@ -13,6 +13,10 @@ in one process:
   seed 0) alternating with the replay of its recorded controls (its physics floor):
   wall ÷ floor per repeat, and the policy's own µs per control step.
 
+``python -m benchmarks.step_overhead --parts [--rounds 4]`` measures only :func:`parts`: a
+control step of the env against the bare control loop (action map and compiled hydraulic
+loop, nothing else) and plain ``mj_step`` from the same states, and the reset's cost.
+
 ``python benchmarks/step_overhead.py --compare DIR_A DIR_B [--rounds 4]`` runs this file in
 fresh processes alternately for two checkouts (``PYTHONPATH`` = each) and prints both
 sides' medians (the machine is shared: compare sides only within one run).
@@ -159,6 +163,110 @@ def pid(repeats: int) -> dict[str, Any]:
     }
 
 
+PARTS_STEPS = 50
+"""Control steps per chunk of :func:`parts` (1000 substeps at the default 20 ms period)."""
+
+
+def parts(rounds: int, seed: int = 0) -> dict[str, Any]:
+    """Where a stroke-mode control step's time goes, from the same start states.
+
+    Each round runs :data:`PARTS_STEPS` random-action steps from a seeded reset three
+    ways, interleaved: ``env`` (``env.step`` through the registered wrappers), ``bare``
+    (the same actions through :class:`swcf_env.actions.ActionMap` and
+    ``ChassisPhysics.advance`` only: the action map and the compiled hydraulic loop,
+    no observation, task, info or wrappers) and ``raw`` (plain ``mj_step``,
+    ``mujoco.rollout``, replaying the controls the env recorded). Resets are not in
+    these times; ``reset_ms`` is one seeded reset with the default reset noise (the
+    settle it simulates), and ``reset_us_per_step`` spreads it over the mean episode
+    length of random actions (``episode_steps``). µs per control step, medians over
+    rounds; ``physics_efficiency`` = raw ÷ each side."""
+    from swcf_env.actions import ActionMap
+
+    env = gym.make("SWCF-v0")
+    u = env.unwrapped
+    m = u.model
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    rng = np.random.default_rng(seed)
+    n_chunks = 8
+    chunks = []
+    for k in range(n_chunks):
+        acts = rng.uniform(-1.0, 1.0, size=(PARTS_STEPS, 6))
+        env.reset(seed=seed + k)
+        s0 = np.empty(mujoco.mj_stateSize(m, spec))
+        mujoco.mj_getState(m, u.data, s0, spec)
+        u.physics.ctrl_log = log = []
+        for a in acts:
+            env.step(a)
+        u.physics.ctrl_log = None
+        chunks.append((seed + k, acts, s0, np.asarray(log)))
+    d = mujoco.MjData(m)
+
+    def run_env(k: int) -> float:
+        sd, acts, _, _ = chunks[k]
+        env.reset(seed=sd)
+        t0 = time.perf_counter()
+        for a in acts:
+            env.step(a)
+        return time.perf_counter() - t0
+
+    def run_bare(k: int) -> float:
+        sd, acts, _, _ = chunks[k]
+        env.reset(seed=sd)
+        p = u.physics
+        amap = ActionMap(p, "stroke", False)
+        t0 = time.perf_counter()
+        for a in acts:
+            amap.apply(a)
+            p.advance(u.physics.frame_skip, "stroke")
+        return time.perf_counter() - t0
+
+    def run_raw(k: int) -> float:
+        _, _, s0, ctrl = chunks[k]
+        t0 = time.perf_counter()
+        rollout.rollout(m, d, s0, ctrl)
+        return time.perf_counter() - t0
+
+    def run_reset(k: int) -> float:
+        t0 = time.perf_counter()
+        env.reset(seed=1000 + k)
+        return time.perf_counter() - t0
+
+    for f in (run_env, run_bare, run_raw):
+        f(0)
+    times: dict[str, list[float]] = {"env": [], "bare": [], "raw": [], "reset": []}
+    for r in range(rounds):
+        for k in range(n_chunks):
+            times["env"].append(run_env(k) / PARTS_STEPS * 1e6)
+            times["raw"].append(run_raw(k) / PARTS_STEPS * 1e6)
+            times["bare"].append(run_bare(k) / PARTS_STEPS * 1e6)
+            times["reset"].append(run_reset(r * n_chunks + k) * 1e3)
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    lengths, n = [], 0
+    for _ in range(20 * u.spec.max_episode_steps if u.spec.max_episode_steps else 11000):
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        n += 1
+        if term or trunc:
+            lengths.append(n)
+            n = 0
+            env.reset()
+            if len(lengths) == 20:
+                break
+    env.close()
+    med = {k: statistics.median(v) for k, v in times.items()}
+    ep = float(np.mean(lengths))
+    return {
+        "env_us_per_step": med["env"],
+        "bare_us_per_step": med["bare"],
+        "raw_us_per_step": med["raw"],
+        "physics_efficiency": {"env": med["raw"] / med["env"], "bare": med["raw"] / med["bare"]},
+        "reset_ms": med["reset"],
+        "episode_steps": ep,
+        "reset_us_per_step": med["reset"] * 1e3 / ep,
+        "samples": len(times["env"]),
+    }
+
+
 def compare(dirs: list[str], rounds: int, seconds: float, pid_repeats: int) -> dict[str, Any]:
     """Run this file for each checkout in ``dirs`` in turn, ``rounds`` times."""
     here = str(Path(__file__).resolve())
@@ -195,8 +303,16 @@ def main() -> None:
     ap.add_argument("--json", type=Path, help="also write the result here")
     ap.add_argument("--compare", nargs="+", metavar="CHECKOUT")
     ap.add_argument("--rounds", type=int, default=4)
+    ap.add_argument(
+        "--parts", action="store_true", help="only the env / bare loop / raw split (parts())"
+    )
     args = ap.parse_args()
-    if args.compare:
+    if args.parts:
+        import swcf_env  # noqa: F401  (registers the envs)
+
+        res = parts(args.rounds)
+        print(json.dumps(res))
+    elif args.compare:
         res = compare(args.compare, args.rounds, args.seconds, args.pid_repeats)
         for d, s in res["summary"].items():
             print(d)
