@@ -33,8 +33,8 @@ object, strings) ``TypeError``; lists and integer or float arrays are accepted.
 
 | index | name | unit |
 |---|---|---|
-| 0–5 | cylinder lengths (cylinder order) | m |
-| 6–11 | cylinder extension rates | m/s |
+| 0–5 | cylinder lengths (cylinder order)¹ | m |
+| 6–11 | cylinder extension rates¹ | m/s |
 | 12–17 | leg angles θ1 L/R, θ3 L/R, θ9 L/R | rad |
 | 18, 19 | frame roll (about x, forward), pitch (about y, left; + nose down) | rad |
 | 20, 21 | roll rate, pitch rate (body frame) | rad/s |
@@ -45,6 +45,11 @@ object, strings) ``TypeError``; lists and integer or float arrays are accepted.
 | 36 … 36+P−1 | terrain height at P points along the heading, from ``profile_start`` (−2 m: behind the rear wheels) every ``profile_spacing`` (0.05 m) to 3 m ahead, relative to the terrain under the base origin | m |
 | next 12 (valve mode) | spool position / spool limit (6), coil current / current limit (6) | 1 |
 | next 6 (``privileged=True``) | load pressures (6) | Pa |
+
+¹ MuJoCo's tendon length and velocity, which it computes at the start of a physics step:
+those of the control period's last step, one physics step (1 ms) behind the leg angles
+and the rest (the end state's length is the observed one plus the end-of-step rate × the
+timestep, the integrator's position update; ``info["cylinder_length_m"]`` likewise).
 
 ## Reward
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pickle
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -142,6 +143,31 @@ def test_reward_terms_sum_to_reward(env: gym.Env) -> None:
         terms = [v for k, v in info.items() if k.startswith("reward_")]
         assert len(terms) == 7
         assert r == pytest.approx(sum(terms))
+
+
+def test_observed_cylinder_lengths_are_one_physics_step_behind() -> None:
+    """Observation entries 0–5 and ``info["cylinder_length_m"]`` are MuJoCo's tendon
+    lengths from the start of the control period's last physics step (the env's
+    docstring): the end state's lengths (``mj_forward`` on a copy) are them plus the end
+    state's tendon velocity × the timestep to 1e-4 of that lag, while the lag itself is
+    over 1 µm on the cylinders that move (6 µm on DF here)."""
+    env = gym.make("SWCF-v0", reset_noise_scale=0.0)
+    u = env.unwrapped
+    env.reset(seed=0)
+    for _ in range(30):
+        obs, _, _, _, info = env.step(np.full(6, 0.8))
+    m = u.model
+    ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, f"cyl_{name}_{side}")
+           for name in ("AC", "DF", "KL") for side in ("left", "right")]  # fmt: skip
+    end = mujoco.MjData(m)
+    mujoco.mj_copyData(end, m, u.data)
+    mujoco.mj_forward(m, end)
+    lag = end.ten_length[ids] - obs[:6]
+    predicted = end.ten_velocity[ids] * m.opt.timestep
+    assert np.max(np.abs(lag)) > 1e-6, lag
+    np.testing.assert_allclose(lag, predicted, rtol=1e-4, atol=1e-12)
+    np.testing.assert_array_equal(info["cylinder_length_m"], obs[:6])
+    env.close()
 
 
 def test_info_has_contract_keys(env: gym.Env) -> None:
