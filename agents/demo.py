@@ -83,7 +83,8 @@ def run_episode(
     try:
         pol = POLICIES[policy](env)
         obs, info = env.reset(seed=seed)
-        dt = float(env.unwrapped.dt)
+        physics = env.unwrapped.physics
+        t_reset = physics.time  # episode time as the env's recorder counts it
         t, com, roll, pitch, forces, lengths = [0.0], [], [], [], [], []
         lengths.append(info["cylinder_length_m"])
         com.append(info["com_position_m"][2])
@@ -98,7 +99,7 @@ def run_episode(
             action, _ = pol.predict(obs, episode_start=np.array([k == 0]))
             obs, _, terminated, truncated, info = env.step(action)
             k += 1
-            now = k * dt
+            now = physics.time - t_reset
             t.append(now)
             com.append(info["com_position_m"][2])
             roll.append(info["frame_rpy_rad"][0])

@@ -171,9 +171,10 @@ def stage_peak_rows(trace: EpisodeTrace) -> list[Row]:
 def sensitivity_rows(pid: EpisodeTrace) -> list[Row]:
     """How the metrics move with their one parameter: the response band halved and
     doubled; the profile-based fluctuation has none, beside it the former windowed
-    definition at 0.5 / 1 / 2 s."""
+    definition at 0.5 / 1 / 2 s. From the samples the env's recorder reduces (the
+    control steps, without the trace's reset row), so the ±5 mm row is the metric."""
     m = pid.metrics
-    t, z = pid.time_s, pid.com_z_m
+    t, z = pid.time_s[1:], pid.com_z_m[1:]
     profile = task.prescribed_com_profile(
         t, z[0], pid.obstacle_height_m, m["first_contact_s"], m["transition_times_s"]
     )
