@@ -65,7 +65,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="RAD",
         help="reset_noise_scale (rad) of every env (default: the env's own, 0.01 rad, "
-        "so that seeds differ; 0: every seed the same start pose)",
+        "so that seeds differ; 0: every seed the same leg pose, the start position still "
+        "varies by ±reset_position_noise)",
     )
     parser.add_argument(
         "--no-pretrained", action="store_true", help="do not look in agents/pretrained/"

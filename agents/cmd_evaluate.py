@@ -53,7 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="RAD",
         help="leg-angle reset noise, rad (env default: Assumptions.reset_angle_noise; 0: "
-        "every seed the same start pose)",
+        "every seed the same leg pose, the start position still varies by "
+        "±reset_position_noise)",
     )
     parser.add_argument(
         "--physics-timestep-ms",

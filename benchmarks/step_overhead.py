@@ -194,6 +194,8 @@ def parts(rounds: int, seed: int = 0) -> dict[str, Any]:
         env.reset(seed=seed + k)
         s0 = np.empty(mujoco.mj_stateSize(m, spec))
         mujoco.mj_getState(m, u.data, s0, spec)
+        # a ctrl_log runs the Python driver, the same trajectory as the compiled one
+        # (tests/test_fast_path.py); its controls are what plain mj_step replays
         u.physics.ctrl_log = log = []
         for a in acts:
             env.step(a)
@@ -254,7 +256,7 @@ def parts(rounds: int, seed: int = 0) -> dict[str, Any]:
                 break
     env.close()
     med = {k: statistics.median(v) for k, v in times.items()}
-    ep = float(np.mean(lengths))
+    ep = float(np.mean(lengths)) if lengths else float(n)
     return {
         "env_us_per_step": med["env"],
         "bare_us_per_step": med["bare"],

@@ -29,12 +29,12 @@ Actions outside [−1, 1] are clipped and counted in ``info["action_clipped"]``;
 NaN/inf or a wrong shape raise ``ValueError``, a non-real dtype (complex, bool,
 object, strings) ``TypeError``; lists and integer or float arrays are accepted.
 
-## Observation space — ``Box(-inf, inf, (obs_dim,), float64)``, SI units
+## Observation space — ``Box(-inf, inf, (obs_dim,), float64)``, SI units¹
 
 | index | name | unit |
 |---|---|---|
-| 0–5 | cylinder lengths (cylinder order)¹ | m |
-| 6–11 | cylinder extension rates¹ | m/s |
+| 0–5 | cylinder lengths (cylinder order) | m |
+| 6–11 | cylinder extension rates | m/s |
 | 12–17 | leg angles θ1 L/R, θ3 L/R, θ9 L/R | rad |
 | 18, 19 | frame roll (about x, forward), pitch (about y, left; + nose down) | rad |
 | 20, 21 | roll rate, pitch rate (body frame) | rad/s |
@@ -46,10 +46,15 @@ object, strings) ``TypeError``; lists and integer or float arrays are accepted.
 | next 12 (valve mode) | spool position / spool limit (6), coil current / current limit (6) | 1 |
 | next 6 (``privileged=True``) | load pressures (6) | Pa |
 
-¹ MuJoCo's tendon length and velocity, which it computes at the start of a physics step:
-those of the control period's last step, one physics step (1 ms) behind the leg angles
-and the rest (the end state's length is the observed one plus the end-of-step rate × the
-timestep, the integrator's position update; ``info["cylinder_length_m"]`` likewise).
+¹ Timing. What MuJoCo's forward pass computes — tendon lengths and rates (entries 0–11),
+the frame's orientation (roll, pitch), positions (base height, terrain profile) and the
+base velocity (23) — is that of the start of the control period's last physics step, one
+physics step (1 ms at the default timestep) before what is read from ``qpos``/``qvel``
+(leg angles, roll and pitch rates); wheel forces are the period's mean.  The end state's
+cylinder length is the observed one plus its end-of-step rate × the timestep (the
+integrator's position update).  ``info`` alike: ``cylinder_length_m``,
+``com_position_m``, ``frame_rpy_rad`` and ``x_position`` are of the last step's start,
+``joint_angle_rad`` and ``x_velocity`` of its end.
 
 ## Reward
 

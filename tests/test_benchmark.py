@@ -228,12 +228,14 @@ def _pid_returns(tmp_path: Path, *extra: str) -> tuple[dict, list[float]]:
 
 
 def test_benchmark_reset_noise_zero_reaches_every_env(tmp_path: Path) -> None:
-    """``--reset-noise 0`` (falsy, yet given) reaches the env: the two seeds start from one
-    leg pose, their returns agree to rounding, while the default noise (0.01 rad) spreads
-    them by far more."""
+    """``--reset-noise 0`` (falsy, yet given) reaches the env: the cell's env keywords carry
+    it and its episodes are a direct evaluation with ``reset_noise_scale=0``; without the
+    option the default noise runs (other returns)."""
     kwargs, zero = _pid_returns(tmp_path, "--reset-noise", "0")
     assert kwargs["reset_noise_scale"] == 0.0
+    direct = evaluate_policy_episodes(reference_policy_factory("pid"), "SWCF-v0", kwargs,
+                                      episodes=2, seed=0)  # fmt: skip
+    assert zero == [e["return"] for e in direct["episodes"]]
     default_kwargs, noisy = _pid_returns(tmp_path)
     assert "reset_noise_scale" not in default_kwargs
-    assert zero[0] == pytest.approx(zero[1], rel=1e-9)
-    assert abs(noisy[0] - noisy[1]) > 1e-4 * abs(noisy[0]), noisy
+    assert zero[0] != noisy[0] and zero[1] != noisy[1], (zero, noisy)

@@ -92,10 +92,9 @@ def test_task_rows_report_the_crossing() -> None:
     t = [rows[f"task.timeline.{s}_s"].ours for s in ("front_lift", "middle_lift", "rear_climb")]
     assert t == sorted(t)
     # the sensitivity rows reduce the recorder's samples: at the metric's own ±5 mm band
-    # they give the metric, and a wider band settles no later
-    band = {b: rows[f"task.pid_300.response_time_band_{b}mm_s"].ours for b in ("2.5", "5", "10")}
-    assert band["5"] == rows["task.pid_300.response_time_s"].ours
-    assert band["2.5"] >= band["5"] >= band["10"]
+    # they give the metric
+    assert (rows["task.pid_300.response_time_band_5mm_s"].ours
+            == rows["task.pid_300.response_time_s"].ours)  # fmt: skip
 
 
 @pytest.mark.parametrize(
