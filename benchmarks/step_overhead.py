@@ -219,7 +219,7 @@ def parts(rounds: int, seed: int = 0) -> dict[str, Any]:
         t0 = time.perf_counter()
         for a in acts:
             amap.apply(a)
-            p.advance(u.physics.frame_skip, "stroke")
+            p.advance(p.frame_skip, "stroke")
         return time.perf_counter() - t0
 
     def run_raw(k: int) -> float:
@@ -245,18 +245,16 @@ def parts(rounds: int, seed: int = 0) -> dict[str, Any]:
     env.action_space.seed(seed)
     env.reset(seed=seed)
     lengths, n = [], 0
-    for _ in range(20 * u.spec.max_episode_steps if u.spec.max_episode_steps else 11000):
+    while len(lengths) < 20:  # the env truncates every episode at 11 s
         _, _, term, trunc, _ = env.step(env.action_space.sample())
         n += 1
         if term or trunc:
             lengths.append(n)
             n = 0
             env.reset()
-            if len(lengths) == 20:
-                break
     env.close()
     med = {k: statistics.median(v) for k, v in times.items()}
-    ep = float(np.mean(lengths)) if lengths else float(n)
+    ep = float(np.mean(lengths))
     return {
         "env_us_per_step": med["env"],
         "bare_us_per_step": med["bare"],
