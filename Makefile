@@ -17,6 +17,12 @@ LOWEST_TESTS := tests/test_env.py tests/test_vector.py tests/test_safe_load.py \
 	tests/test_cli_errors.py tests/test_evaluate.py tests/test_train_robust.py \
 	tests/test_ecosystem.py tests/test_vec_env.py
 
+# reproduce-benchmark: the exact versions of the published numbers (constraints/published.txt,
+# written by `make constraints` from the venv that produced them) in their own venv
+PVENV := .venv-repro
+PSTAMP := $(PVENV)/.installed
+CONSTRAINTS := constraints/published.txt
+
 # Stages 5 and 6: the optional simulators, each extra in its own venv (ray[rllib] pins
 # its own Gymnasium).
 WVENV := .venv-warp
@@ -37,7 +43,8 @@ $(PY) -m venv $(1)
 	touch $(1)/.installed
 endef
 
-.PHONY: demo test test-slow test-extras test-lowest test-warp test-rllib lint paper docs gl clean
+.PHONY: demo test test-slow test-extras test-lowest test-warp test-rllib lint paper docs gl clean \
+	versions constraints reproduce-benchmark
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -52,6 +59,7 @@ demo: $(STAMP)
 	$(BIN)/swcf demo
 
 test: $(STAMP)
+	@$(BIN)/python -m swcf_env.versions
 	$(BIN)/python -m pytest -q
 
 $(XSTAMP): pyproject.toml
@@ -59,6 +67,7 @@ $(XSTAMP): pyproject.toml
 
 # rl_zoo3 train + enjoy, RecordVideo / VecVideoRecorder, the wheel in a fresh venv
 test-extras: $(XSTAMP)
+	@$(XVENV)/bin/python -m swcf_env.versions
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(XVENV)/bin/python -m pytest -q -m extras
 
 $(LSTAMP): pyproject.toml
@@ -66,6 +75,7 @@ $(LSTAMP): pyproject.toml
 
 # the API-level tests (env, vector env, loading, CLI, training guards) at the lower bounds
 test-lowest: $(LSTAMP)
+	@$(LVENV)/bin/python -m swcf_env.versions
 	$(LVENV)/bin/python -m pytest -q $(LOWEST_TESTS)
 
 test-slow: $(STAMP)
@@ -77,6 +87,7 @@ $(WSTAMP): pyproject.toml
 # MuJoCo Warp on the CPU against MuJoCo C (the import first: a failed install is an error,
 # not a skip)
 test-warp: $(WSTAMP)
+	@$(WVENV)/bin/python -m swcf_env.versions
 	$(WVENV)/bin/python -c "import warp, mujoco_warp"
 	$(WVENV)/bin/python -m pytest -q -m warp
 
@@ -85,8 +96,33 @@ $(RSTAMP): pyproject.toml
 
 # RLlib PPO on SWCF-v0 (agents/rllib.py)
 test-rllib: $(RSTAMP)
+	@$(RVENV)/bin/python -m swcf_env.versions
 	$(RVENV)/bin/python -c "import ray.rllib"
 	$(RVENV)/bin/python -m pytest -q -m rllib
+
+# one line: the resolved versions of mujoco, numpy, numba, torch, gymnasium, SB3, … in VENV
+VENV_PY ?= $(BIN)/python
+versions:
+	@$(VENV_PY) -m swcf_env.versions
+
+# record the versions of .venv (after the published numbers were made with it)
+constraints: $(STAMP)
+	{ echo "# The exact versions that produced the published numbers (README, docs/benchmark/,"; \
+	  echo "# docs/paper-reproduction.md), from 'make constraints'; 'make reproduce-benchmark'"; \
+	  echo "# installs them (pip install -c). torch: the CPU wheel, installed first."; \
+	  $(BIN)/pip freeze --exclude-editable | sed 's/+cpu$$//' | grep -v '^swcf-env'; } > $(CONSTRAINTS)
+
+$(PSTAMP): $(CONSTRAINTS) pyproject.toml
+	$(PY) -m venv $(PVENV)
+	$(PVENV)/bin/pip install -q --upgrade pip
+	$(PVENV)/bin/pip install -q -c $(CONSTRAINTS) torch==2.13.0
+	$(PVENV)/bin/pip install -q -c $(CONSTRAINTS) -e ".[dev,train]"
+	touch $(PSTAMP)
+
+# rerun the published benchmark with the published versions; compare episode by episode
+reproduce-benchmark: $(PSTAMP)
+	@$(PVENV)/bin/python -m swcf_env.versions
+	$(PVENV)/bin/python -m benchmarks.reproduce --out out/reproduce
 
 lint: $(STAMP)
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .
@@ -105,4 +141,4 @@ gl:
 	else echo "headless rendering needs: sudo apt-get install $(GL_PACKAGES)"; fi
 
 clean:
-	rm -rf $(VENV) $(XVENV) $(LVENV) $(WVENV) $(RVENV) build dist *.egg-info
+	rm -rf $(VENV) $(XVENV) $(LVENV) $(WVENV) $(RVENV) $(PVENV) build dist *.egg-info

@@ -46,6 +46,7 @@ from agents.evaluate import (
 from agents.learning_curve import plot_learning_curve, read_learning_curve
 from agents.residual import RESIDUAL_ENV_ID, evaluation_kwargs
 from agents.train import ALGOS, CONFIG_FILE, MODEL_FILE
+from swcf_env.versions import resolved_versions, versions_line
 
 DEFAULT_HEIGHTS_MM: tuple[float, ...] = (100.0, 200.0, 300.0, 411.1, 450.0)
 """Step heights of the benchmark, mm (411.1 mm: the paper's limit case)."""
@@ -345,6 +346,7 @@ def run_benchmark(
             "env_overrides": overrides,
             "reference_height_mm": _reference_height(heights),
             "ci": f"95 % {CI_METHOD} bootstrap of the mean, {BOOTSTRAP_RESAMPLES} resamples",
+            "versions": resolved_versions(),
         },
         "policies": [
             {
@@ -402,6 +404,8 @@ def format_markdown(report: Mapping[str, Any]) -> str:
         f"Cells: mean [{s['ci']}]. Units: mm, deg, s, N. Where every seed gave the same "
         "value (e.g. success on all of them) BCa is undefined and the cell shows [mean, mean]; "
         "[—]: fewer than 2 values.",
+        "",
+        f"Versions: {versions_line(s['versions']) if 'versions' in s else 'not recorded'}.",
         "",
         "## Policies",
         "",

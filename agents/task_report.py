@@ -30,18 +30,89 @@ STATIC_WHEEL_LOAD_N = chassis_mass() * 9.81 / 6.0
 """The chassis weight shared by six wheels, N."""
 
 
+SEED_ROWS_SEEDS = 20
+"""Seeds of the rate rows (:func:`seed_rows`): the benchmark's 0–19."""
+SEED_ROW_METRICS = (
+    ("com_fluctuation_mm", "CoM vertical fluctuation", "mm", 1),
+    ("response_time_s", "response time", "s", 2),
+    ("swing_x_deg", "frame swing about X (roll)", "deg", 2),
+    ("swing_z_deg", "frame swing about Z (pitch)", "deg", 2),
+)
+"""(metric, quantity, unit, digits) of the rate rows; the paper prints each at 300 mm."""
+
+
 def compare_note(pid: float, conv: float, what: str) -> str:
-    """How the PID's ``what`` compares with the open-loop one's (same seed)."""
+    """How the PID's ``what`` compares with the open-loop one's (seed 0 alone: a claim
+    about the ranking is made by the 20-seed rows, :func:`seed_rows`)."""
     verdict = "lower" if pid < conv else "not lower"
     return (
-        f"PID {pid:.1f} vs open loop {conv:.1f}: the PID's {what} is {verdict}; the PID "
-        "reaches the stage targets (DF overshoots), the open-loop legs lag them under load"
+        f"seed 0: PID {pid:.1f} vs open loop {conv:.1f}, the PID's {what} {verdict} "
+        "(one episode; the ranking is the seeds0_19 rows')"
     )
 
 
-def task_rows(seed: int = 0, limit: bool = True) -> list[Row]:
+def seed_rows(n_seeds: int = SEED_ROWS_SEEDS) -> list[Row]:
+    """PID and open loop at 300 and 411.1 mm over seeds ``0 … n_seeds − 1``, as the
+    benchmark runs them (its ``pid`` and ``conventional`` rows): success rate and the
+    paper's metrics as means, each with its 95 % BCa interval in the note, and at 300 mm
+    the PID-minus-open-loop ranking of every metric judged by the intervals."""
+    from agents.benchmark import episode_cis
+    from agents.evaluate import (
+        evaluate_policy_episodes,
+        reference_policy_env_kwargs,
+        reference_policy_factory,
+    )
+
+    p = PAPER_PRINTED
+    cis: dict[tuple[str, str], dict] = {}
+    for name in ("pid", "conventional"):
+        for tag, height in (("300", 0.300), ("411", 0.4111)):
+            kwargs = {**reference_policy_env_kwargs(name), "obstacle_height": height}
+            res = evaluate_policy_episodes(
+                reference_policy_factory(name), "SWCF-v0", kwargs, episodes=n_seeds, seed=0
+            )
+            cis[(name, tag)] = episode_cis(res["episodes"])
+
+    def interval(ci: dict, digits: int, scale: float = 1.0) -> str:
+        return f"[{scale * ci['lo']:.{digits}f}, {scale * ci['hi']:.{digits}f}]"
+
+    seeds = f"seeds 0–{n_seeds - 1}"
+    rows: list[Row] = []
+    for (name, tag), ci in cis.items():
+        label = "open loop" if name == "conventional" else name
+        height = "300 mm" if tag == "300" else "411.1 mm"
+        key = f"task.{name}_{tag}.seeds0_{n_seeds - 1}"
+        rows.append(
+            Row(f"{key}.success", f"{label}: crossing rate, {height}", 1.0,
+                ci["success"]["mean"], "1",
+                f"{seeds}; 95 % BCa {interval(ci['success'], 0, 100)} %", "task")
+        )  # fmt: skip
+        for metric, quantity, unit, digits in SEED_ROW_METRICS:
+            if tag == "411" and metric not in ("swing_x_deg", "swing_z_deg"):
+                continue
+            paper_key = f"{name}_{metric}" if tag == "300" else f"pid_411_{metric}"
+            note = f"mean of {seeds}; 95 % BCa {interval(ci[metric], digits)}"
+            if tag == "300" and name == "pid":
+                other = cis[("conventional", "300")][metric]
+                if ci[metric]["hi"] < other["lo"]:
+                    verdict = "below the open loop's (intervals apart)"
+                elif ci[metric]["lo"] > other["hi"]:
+                    verdict = "above the open loop's (intervals apart)"
+                else:
+                    verdict = "not told apart from the open loop's (intervals overlap)"
+                note += f"; PID {verdict}"
+            rows.append(
+                Row(f"{key}.{metric}", f"{label}: {quantity}, {height} (mean)",
+                    p.get(paper_key) if name == "pid" or tag == "300" else None,
+                    ci[metric]["mean"], unit, note, "task")
+            )  # fmt: skip
+    return rows
+
+
+def task_rows(seed: int = 0, limit: bool = True, n_seeds: int = SEED_ROWS_SEEDS) -> list[Row]:
     """Run PID, open loop and servo at 300 mm, PID and open loop at 411.1 mm, the legs
-    held, the paper-timeline scenario and (``limit``) the wheels-only limit search."""
+    held, the paper-timeline scenario, the rate rows over ``n_seeds`` seeds and
+    (``limit``) the wheels-only limit search."""
     pid = run_episode("pid", 0.300, seed)
     conv = run_episode("conventional", 0.300, seed)
     pid_411 = run_episode("pid", 0.4111, seed)
@@ -70,6 +141,7 @@ def task_rows(seed: int = 0, limit: bool = True) -> list[Row]:
     rows += sensitivity_rows(pid)
     rows += timeline_rows(paced, "paper_pace", PAPER_TIMELINE_DISTANCE_M)
     rows += limit_window_rows(paced)
+    rows += seed_rows(n_seeds)
     if limit:
         rows += wheels_only_rows(seed)
     return rows

@@ -22,6 +22,7 @@ from agents.benchmark import bootstrap_ci
 from agents.evaluate import evaluate_policy_episodes, load_model, reference_policy_factory
 from agents.policies import PIDPolicy
 from agents.residual import RESIDUAL_ENV_ID, ZeroResidual, check_prior_gain, evaluation_kwargs
+from swcf_env.versions import resolved_versions, versions_line
 
 ENV_ID = "SWCF-Forest-v1"
 
@@ -131,8 +132,12 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(run(name, args.seeds))
         print(to_markdown(rows[-1:]), flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "forest_courses.json").write_text(json.dumps(rows, indent=2) + "\n")
-    (args.out / "forest_courses.md").write_text(to_markdown(rows))
+    versions = resolved_versions()
+    report = {"versions": versions, "rows": rows}
+    (args.out / "forest_courses.json").write_text(json.dumps(report, indent=2) + "\n")
+    (args.out / "forest_courses.md").write_text(
+        to_markdown(rows) + f"\nVersions: {versions_line(versions)}.\n"
+    )
     plot(rows, args.out / "forest_courses.png")
     print(f"wrote {args.out / 'forest_courses.md'}")
     return 0

@@ -35,6 +35,7 @@ from agents.evaluate import (
     reference_policy_factory,
 )
 from agents.residual import evaluation_kwargs
+from swcf_env.versions import resolved_versions, versions_line
 
 SENSOR_NOISE = [
     {"observations": ["leg_angles"], "mode": "noise", "noise_std": math.radians(0.5)},
@@ -132,16 +133,19 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--no-baselines needs at least one run")
     rows = run(args.runs, args.seeds, args.heights_mm, baselines=not args.no_baselines)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / f"{args.name}.json").write_text(json.dumps(rows, indent=2) + "\n")
     md = to_markdown(rows)
     command = ["python -m benchmarks.robustness", *args.runs, f"--seeds {args.seeds}"]
     if args.no_baselines:
         command.append("--no-baselines")
     if args.name != "robustness":
         command.append(f"--name {args.name}")
+    versions = resolved_versions()
+    report = {"command": " ".join(command), "versions": versions, "rows": rows}
+    (args.out / f"{args.name}.json").write_text(json.dumps(report, indent=2) + "\n")
     (args.out / f"{args.name}.md").write_text(
         "Success (%) with 95 % BCa intervals over seeds 0…N−1 "
-        f"({args.seeds} per cell): `{' '.join(command)}`.\n\n" + md
+        f"({args.seeds} per cell): `{' '.join(command)}`.\n\n"
+        f"Versions: {versions_line(versions)}.\n\n" + md
     )
     print(md)
     print(f"wrote {args.out / (args.name + '.md')}")

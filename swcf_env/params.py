@@ -272,9 +272,8 @@ class Assumptions:
     elliptic friction cones (exact μ) 1.0 let a constant leg pose's wheels climb 300 mm on
     traction (4 of 5 seeds; issue #15: the legs must be needed); at 0.7 no null baseline
     crosses (tests/test_null_baselines.py) while the PID sequence crosses 300 mm on every
-    seed and 411.1 mm on 5 of seeds 0–4 on the machine that chose the value, 3 of them on
-    an AMD EPYC (14 of 0–19; a last-bit matter at the limit step: docs/reliability.md;
-    tests/test_policies.py asserts at least 12 of 20)."""
+    seed and 411.1 mm on 14 of seeds 0–19 with MuJoCo 4.1.0 and 18 with 4.2.0 (a last-bit
+    matter at the limit step: docs/reliability.md, "What changes across machines")."""
     rolling_resistance: float = 0.025
     """Rolling-resistance coefficient (paper §4.2, §6), 1 (force per normal force)."""
     supply_pressure: float = 16.0e6

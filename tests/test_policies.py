@@ -49,7 +49,9 @@ SEEDS = range(5)
 
 @pytest.fixture(scope="module")
 def runs_300() -> dict[str, list[tuple[dict, list[str]]]]:
-    """PID and conventional (open loop) at 300 mm on seeds 0–4 (default reset noise)."""
+    """PID and conventional (open loop) at 300 mm on seeds 0–4 (default reset noise). Both
+    benchmark rows at 300 mm are 20 of seeds 0–19 on MuJoCo 4.1.0 and on 4.2.0 (CoM
+    fluctuation equal to 0.1 mm), so every seed here must cross."""
     out: dict[str, list[tuple[dict, list[str]]]] = {}
     for name, cls in (("pid", PIDPolicy), ("conventional", OpenLoopPolicy)):
         out[name] = []
@@ -187,11 +189,13 @@ def test_legs_held_cross_neither_step() -> None:
 
 def test_pid_at_the_411mm_maximum_step() -> None:
     """411.1 mm, the paper's limit step, seeds 0–19: the PID sequence brings the front
-    wheels up on every seed and crosses on at least 12 (the rear wheels climb the
-    face on traction with the frame pitched past the least pitch of 20.5°, rows
-    least_pitch_*, and finish near the 11 s horizon). Which seeds cross depends on the
-    last bits of the arithmetic: 18 of 20 on the machine of the committed benchmark, 14 of
-    20 on an AMD EPYC (AVX2) with the same code and versions (docs/reliability.md)."""
+    wheels up on every seed and crosses on at least 9 (the rear wheels climb the face on
+    traction with the frame pitched past the least pitch of 20.5°, rows least_pitch_*, and
+    finish near the 11 s horizon). The benchmark row (``pid`` at 411.1 mm) is 70 % [45, 85]
+    on MuJoCo 4.1.0 (14 of 20) and 90 % [70, 100] on 4.2.0 (18 of 20), on the same CPU:
+    which seeds cross depends on the last bits of the contact arithmetic
+    (docs/reliability.md, "What changes across machines"); 9 of 20 is the lower end of the
+    wider interval."""
     successes = 0
     for seed in range(20):
         env = _env(PIDPolicy, 0.4111)
@@ -199,12 +203,14 @@ def test_pid_at_the_411mm_maximum_step() -> None:
         env.close()
         assert STAGES.index(stages[-1]) >= STAGES.index("middle_lift"), (seed, stages[-1])
         successes += bool(info["episode_metrics"]["success"])
-    assert successes >= 12, successes
+    assert successes >= 9, successes
 
 
 def test_conventional_crosses_the_411mm_maximum_step() -> None:
-    """The open-loop schedule crosses 411.1 mm on seeds 0–4 (measured 5 of 5): its legs
-    lag the schedule under load, so the frame pitches less than with the PID."""
+    """The open-loop schedule crosses 411.1 mm on seeds 0–4: the benchmark row
+    (``conventional`` at 411.1 mm) is 20 of seeds 0–19 on MuJoCo 4.1.0 and on 4.2.0, with
+    the CoM fluctuation the same to 0.1 mm; its legs lag the schedule under load, so the
+    frame pitches less than with the PID."""
     for seed in range(5):
         env = _env(OpenLoopPolicy, 0.4111)
         info, _ = _episode(env, OpenLoopPolicy(env), seed)

@@ -54,24 +54,29 @@ def test_unknown_pretrained_name_lists_the_shipped_ones() -> None:
         load_model("pretrained:ppo")
 
 
-def test_shipped_agent_crosses_300mm_on_the_claimed_seeds() -> None:
-    """TD3, seeds 0–4 at 300 mm with the run's own env keywords (2 ms physics), as the
-    README's benchmark runs it: every seed crosses. No null baseline crosses at all (the
-    null suite), so a broken loader (normalisation, action map) fails this."""
+def test_shipped_td3_crosses_300mm_at_the_benchmarks_rate() -> None:
+    """TD3 at 300 mm on the benchmark's seeds 0–19, with the run's own env keywords (2 ms
+    physics): at least 15 cross. The benchmark row (docs/benchmark/benchmark.json, ``td3`` at
+    300 mm) is 95 % [75, 100] on MuJoCo 4.1.0 and on 4.2.0, but which seed fails moves with
+    the release (seed 15 on 4.1.0, seed 1 on 4.2.0): 15 of 20 is the interval's lower end.
+    No null baseline crosses at all (the null suite), so a broken loader (normalisation,
+    action map) fails this."""
     loaded = load_model("pretrained:td3")
     assert loaded.env_kwargs.get("physics_timestep") == pytest.approx(0.002)
     result = evaluate_policy_episodes(
         loaded, "SWCF-v0", {**loaded.env_kwargs, "obstacle_height": 0.30},
-        episodes=5, seed=0,
+        episodes=20, seed=0,
     )  # fmt: skip
-    assert sum(e["success"] for e in result["episodes"]) == 5
+    assert sum(bool(e["success"]) for e in result["episodes"]) >= 15
 
 
 def test_shipped_sac_crosses_the_411mm_limit_step_on_the_claimed_seeds() -> None:
     """SAC, seeds 0–4 at the paper's 411.1 mm limit step, its own 2 ms physics and the
-    default reset noise: its README claims 20 of seeds 0–19; at least 4 of 0–4 must cross
-    (the limit step decides a seed on the last bits of the contact arithmetic, which
-    differ across CPUs: docs/reliability.md). No null baseline crosses any."""
+    default reset noise: at least 4 of 5 cross. The benchmark row (``sac`` at 411.1 mm) is 20
+    of seeds 0–19 on MuJoCo 4.1.0 and on 4.2.0; 4 of 5 stays below the 83 % that 20 of 20
+    supports (the exact binomial 95 % lower bound), since the limit step decides a seed on
+    the last bits of the contact arithmetic (docs/reliability.md). No null baseline crosses
+    any."""
     loaded = load_model("pretrained:sac")
     assert loaded.algo == "sac"
     assert loaded.env_kwargs.get("physics_timestep") == pytest.approx(0.002)

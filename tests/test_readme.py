@@ -33,8 +33,9 @@ def test_reference_controller_example_runs(capsys) -> None:
 
 
 def test_demo_table_matches_the_generated_reproduction_rows() -> None:
-    """The README's 300 mm table (PID and conventional, ours) shows the values that
-    `swcf docs` computed into docs/paper-reproduction.md, to the README's precision."""
+    """The README's 300 mm table (PID and conventional, ours) shows the 20-seed means
+    that `swcf docs` computed into docs/paper-reproduction.md (rows
+    ``task.*_300.seeds0_19.*``), to the README's precision, with an interval beside each."""
     text = README.read_text(encoding="utf-8")
     doc = (README.parent / "docs" / "paper-reproduction.md").read_text(encoding="utf-8")
 
@@ -54,8 +55,10 @@ def test_demo_table_matches_the_generated_reproduction_rows() -> None:
     for label, key in rows.items():
         cells = next(r for r in text.splitlines() if r.startswith(f"| {label} |")).split("|")
         for col, policy in ((3, "pid"), (5, "conventional")):
-            shown = cells[col].strip()
+            mean, _, interval = cells[col].strip().partition(" [")
+            assert interval.endswith("]"), (label, policy, cells[col])
+            shown = mean.strip()
             digits = len(shown.split(".")[1]) if "." in shown else 0
-            value, half = ours(f"task.{policy}_300.{key}")
+            value, half = ours(f"task.{policy}_300.seeds0_19.{key}")
             # both are roundings of one number: they differ by at most the two half-units
             assert abs(float(shown) - value) <= 0.5 * 10.0**-digits + half, (label, policy)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 from table2 import hand_wh
 
@@ -82,10 +83,31 @@ def test_generated_report_matches_committed_doc() -> None:
         assert reproduction._fmt(row.ours) in line, f"{row.key} stale: run `swcf docs`"
 
 
+def test_rate_rows_are_the_means_of_the_seeds_episodes() -> None:
+    """The rate rows run the benchmark's evaluation path; their means equal those of the
+    demo's episode loop on the same seeds (a second path), and the paper's value stands
+    beside each 300 mm metric."""
+    from agents.demo import run_episode
+    from agents.task_report import seed_rows
+    from swcf_env.params import PAPER_PRINTED
+
+    rows = {r.key: r for r in seed_rows(2)}
+    for name in ("pid", "conventional"):
+        runs = [run_episode(name, 0.300, s).metrics for s in (0, 1)]
+        for metric in ("com_fluctuation_mm", "swing_x_deg", "swing_z_deg"):
+            row = rows[f"task.{name}_300.seeds0_1.{metric}"]
+            assert row.ours == pytest.approx(np.mean([m[metric] for m in runs]), rel=1e-12)
+            assert row.paper == PAPER_PRINTED[f"{name}_{metric}"]
+        assert rows[f"task.{name}_300.seeds0_1.success"].ours == np.mean(
+            [float(m["success"]) for m in runs]
+        )
+    assert "PID" in rows["task.pid_300.seeds0_1.com_fluctuation_mm"].note
+
+
 def test_task_rows_report_the_crossing() -> None:
     from agents.task_report import task_rows
 
-    rows = {r.key: r for r in task_rows(limit=False)}
+    rows = {r.key: r for r in task_rows(limit=False, n_seeds=2)}
     assert rows["task.pid_300.success"].ours == 1.0
     assert rows["task.conventional_300.success"].ours == 1.0
     # the timeline is ordered as the paper's stages are
