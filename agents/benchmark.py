@@ -153,6 +153,27 @@ def episode_cis(episodes: Sequence[Mapping[str, Any]], seed: int = 0) -> dict[st
     return {k: bootstrap_ci(_metric_values(episodes, k), seed=seed) for k in CI_METRICS}
 
 
+def reference_cis(
+    name: str,
+    height_m: float,
+    n_seeds: int = 20,
+    seed: int = 0,
+    on_episode: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, dict]:
+    """:func:`episode_cis` of reference policy ``name`` (``pid``, ``conventional``, …) on a
+    ``height_m`` step over seeds ``seed … seed + n_seeds − 1``, as the benchmark runs it."""
+    kwargs = {**reference_policy_env_kwargs(name), "obstacle_height": height_m}
+    res = evaluate_policy_episodes(
+        reference_policy_factory(name),
+        "SWCF-v0",
+        kwargs,
+        episodes=n_seeds,
+        seed=seed,
+        on_episode=on_episode,
+    )
+    return episode_cis(res["episodes"], seed=seed)
+
+
 # --------------------------------------------------------------------------- policies
 @dataclass
 class PolicyEntry:

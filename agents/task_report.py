@@ -56,22 +56,14 @@ def seed_rows(n_seeds: int = SEED_ROWS_SEEDS) -> list[Row]:
     benchmark runs them (its ``pid`` and ``conventional`` rows): success rate and the
     paper's metrics as means, each with its 95 % BCa interval in the note, and at 300 mm
     the PID-minus-open-loop ranking of every metric judged by the intervals."""
-    from agents.benchmark import episode_cis
-    from agents.evaluate import (
-        evaluate_policy_episodes,
-        reference_policy_env_kwargs,
-        reference_policy_factory,
-    )
+    from agents.benchmark import reference_cis
 
     p = PAPER_PRINTED
-    cis: dict[tuple[str, str], dict] = {}
-    for name in ("pid", "conventional"):
-        for tag, height in (("300", 0.300), ("411", 0.4111)):
-            kwargs = {**reference_policy_env_kwargs(name), "obstacle_height": height}
-            res = evaluate_policy_episodes(
-                reference_policy_factory(name), "SWCF-v0", kwargs, episodes=n_seeds, seed=0
-            )
-            cis[(name, tag)] = episode_cis(res["episodes"])
+    cis = {
+        (name, tag): reference_cis(name, height, n_seeds)
+        for name in ("pid", "conventional")
+        for tag, height in (("300", 0.300), ("411", 0.4111))
+    }
 
     def interval(ci: dict, digits: int, scale: float = 1.0) -> str:
         return f"[{scale * ci['lo']:.{digits}f}, {scale * ci['hi']:.{digits}f}]"

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from agents.residual import make_residual_env
+from swcf_env.versions import resolved_versions, versions_line
 
 KEYS = ("success", "com_fluctuation_mm", "swing_z_deg", "swing_x_deg")
 """Reported per episode (1, mm, deg, deg)."""
@@ -91,8 +92,10 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--seeds must be ≥ 1, got {args.seeds}")
     rows = run(args.gains, args.heights_mm, args.seeds)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "feedforward_blend.json").write_text(json.dumps(rows, indent=2) + "\n")
-    md = to_markdown(rows, args.seeds)
+    versions = resolved_versions()
+    report = {"versions": versions, "rows": rows}
+    (args.out / "feedforward_blend.json").write_text(json.dumps(report, indent=2) + "\n")
+    md = to_markdown(rows, args.seeds) + f"\nVersions: {versions_line(versions)}.\n"
     (args.out / "feedforward_blend.md").write_text(md)
     print(md)
     return 0

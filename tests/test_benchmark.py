@@ -24,6 +24,7 @@ from agents.benchmark import (
 )
 from agents.evaluate import evaluate_policy_episodes, reference_policy_factory
 from agents.train import parse_block, train
+from swcf_env.versions import resolved_versions
 
 
 def test_bca_interval_of_a_normal_mean_is_the_t_interval() -> None:
@@ -204,6 +205,12 @@ def test_robustness_markdown_names_the_command_that_wrote_it(tmp_path, monkeypat
     assert rb.main(["--seeds", "2", "--out", str(tmp_path)]) == 0
     head = (tmp_path / "robustness.md").read_text().splitlines()[0]
     assert "`python -m benchmarks.robustness --seeds 2`" in head
+    # the versions that made the numbers are recorded beside them
+    import mujoco
+
+    report = json.loads((tmp_path / "robustness.json").read_text())
+    assert report["rows"] == [row] and report["versions"]["mujoco"] == mujoco.__version__
+    assert f"Versions: mujoco {mujoco.__version__}," in (tmp_path / "robustness.md").read_text()
     rb.main(["pretrained:ars", "--seeds", "2", "--no-baselines", "--name", "x", "--out",
              str(tmp_path)])  # fmt: skip
     head = (tmp_path / "x.md").read_text().splitlines()[0]
@@ -223,6 +230,7 @@ def _pid_returns(tmp_path: Path, *extra: str) -> tuple[dict, list[float]]:
                               "--no-progress-bar", *extra])  # fmt: skip
     assert cmd_benchmark.run(args) == 0
     report = json.loads((out / "benchmark.json").read_text())
+    assert report["settings"]["versions"] == resolved_versions()
     (cell,) = [r for r in report["results"] if r["policy"] == "pid"]
     return cell["env_kwargs"], [e["return"] for e in cell["episodes"]]
 
