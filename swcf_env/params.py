@@ -270,8 +270,10 @@ class Assumptions:
     0.8–1.0).  On the step top it lets the wheels already up pull the rest of the chassis
     over; at the edge it lets a wheel placed high on the edge by the legs climb.  With the
     elliptic friction cones (exact μ) 1.0 let a constant leg pose's wheels climb 300 mm on
-    traction (4 of 5 seeds; issue #15: the legs must be needed); at 0.7 no null baseline
-    crosses (tests/test_null_baselines.py) while the PID sequence crosses 300 mm on every
+    traction (4 of 5 seeds; issue #15: the legs must be needed); at 0.7 no constant pose
+    crosses (of the 300 null episodes on seeds 0–4, one untrained-network episode crosses
+    300 mm under MuJoCo 4.2.0, none under 4.1.0; tests/test_null_baselines.py) while the
+    PID sequence crosses 300 mm on every
     seed and 411.1 mm on 14 of seeds 0–19 with MuJoCo 4.1.0 and 18 with 4.2.0 (a last-bit
     matter at the limit step: docs/reliability.md, "What changes across machines")."""
     rolling_resistance: float = 0.025

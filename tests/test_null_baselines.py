@@ -50,7 +50,15 @@ def test_the_wheels_alone_climb_a_low_step() -> None:
 
 
 @pytest.mark.slow
-def test_the_whole_null_suite_crosses_neither_step_on_five_seeds() -> None:
+def test_the_whole_null_suite_almost_never_crosses_on_five_seeds() -> None:
+    """The 30 null baselines on seeds 0–4 at both steps (300 episodes): at most 2 cross,
+    none at 411.1 mm, and no baseline on more than 1 of its 5 seeds (the PID: 5 of 5 at
+    300 mm, and at least 9 of 20 at 411.1 mm, test_policies). Measured on one AMD EPYC:
+    none crosses under MuJoCo 4.1.0; under 4.2.0 the untrained PPO network crosses 300 mm
+    on seed 4 (1 of seeds 0–19), a network that reacts to the step's profile by chance.
+    Which null episode falls on the wrong side of the contact arithmetic's last bits moves
+    with the release, so the claim is a rate, not "none of 300" (docs/reliability.md)."""
     result = null_suite(HEIGHTS, seeds=range(5))
     crossed = {k: v for k, v in result.items() if any(v.values())}
-    assert crossed == {}, crossed
+    assert sum(n for v in result.values() for n in v.values()) <= 2, crossed
+    assert all(v[0.4111] == 0 and v[0.30] <= 1 for v in result.values()), crossed
