@@ -51,7 +51,7 @@ from typing import Any
 import numpy as np
 
 from swcf_env import kinematics as kin
-from swcf_env.hydraulics.transfer import DiscretePID, PIDConvention, pid_convention
+from swcf_env.hydraulics.pid import DiscretePID, PIDConvention, pid_convention
 from swcf_env.params import ASSUMPTIONS, GEOMETRY, HYDRAULICS
 from swcf_env.physics import CYLINDER_MECHANISMS
 

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
 
 from swcf_env.params import (
     ASSUMPTIONS,
@@ -443,6 +442,8 @@ def front_ik(
     lift0 = residual(0.0) + height_m
     if height_m <= lift0:
         return t10, t30
+    from scipy.optimize import brentq  # imported here: slow to import, needed only here
+
     u = brentq(residual, 0.0, 1.0, xtol=1e-14)
     return angles(u)
 

@@ -36,7 +36,7 @@ import numpy as np
 from swcf_env import kinematics as kin
 from swcf_env.coupling import BACKENDS, HydraulicLoop, reflected_mass
 from swcf_env.hydraulics.bank import CylinderBank
-from swcf_env.hydraulics.transfer import amplifier_gain
+from swcf_env.hydraulics.linear import amplifier_gain
 from swcf_env.model.builder import build_model
 from swcf_env.model.handles import ChassisHandles, wheel_normal_forces
 from swcf_env.params import (

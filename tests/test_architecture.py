@@ -5,6 +5,8 @@ per-step readers use the physics' public read API."""
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -80,3 +82,28 @@ def test_live_arrays_are_the_copying_readers() -> None:
         yaw, np.arctan2(r[1, 0], r[0, 0])
     )
     assert np.isclose(pitch, -np.arcsin(r[2, 0]))
+
+
+def test_making_and_stepping_the_env_imports_neither_control_nor_matplotlib() -> None:
+    """python-control (with scipy.signal) and matplotlib are for the reports: the env's
+    import path does without them. In a fresh process where importing either fails, the
+    env is made, reset and stepped, and neither is loaded afterwards."""
+    code = (
+        "import sys\n"
+        "for name in ('control', 'matplotlib'):\n"
+        "    sys.modules[name] = None  # an import of it raises ImportError\n"
+        "import gymnasium as gym\n"
+        "import swcf_env\n"
+        "env = gym.make('SWCF-v0')\n"
+        "env.reset(seed=0)\n"
+        "env.step(env.action_space.sample())\n"
+        "env.close()\n"
+        "loaded = [m for m in sys.modules if m.split('.')[0] in ('control', 'matplotlib')\n"
+        "          or m.startswith('scipy.signal')]\n"
+        "print(sorted(m for m in loaded if sys.modules[m] is not None))\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.strip() == "[]", proc.stdout

@@ -10,6 +10,7 @@ import pytest
 from scipy.optimize import brentq
 from table2 import AP, KQ, hand_wh, hand_xih
 
+from swcf_env.hydraulics import linear
 from swcf_env.hydraulics import transfer as T  # noqa: N812
 from swcf_env.hydraulics.report import PRINTED_MARGINS, PRINTED_OPEN_LOOP
 from swcf_env.params import HYDRAULICS
@@ -77,6 +78,27 @@ def test_amplifier_gain_inverts_margin(m: str) -> None:
     # eq. 46 with our Ke, and the phase margin the paper prints, within 1 deg
     assert gm >= 6.0 and 30.0 <= pm <= 60.0
     assert abs(pm - PM_PRINTED[m]) < 1.0
+
+
+@pytest.mark.parametrize("m", MECHS)
+def test_numpy_gain_margin_is_python_controls(m: str) -> None:
+    """The env's K_e comes from linear.gain_margin (no python-control on the env's import
+    path): the same margin and phase crossover as control.margin, for the K_e = 1 plant,
+    the P servo, the PID loops, and a conditionally stable loop that crosses -180 deg
+    twice (at two gains: either crossing is the one closest to 0 dB)."""
+    loops = [T.plant_tf(m), T.open_loop_tf(m), T.pid_loop(m) * T.plant_tf(m)]
+    loops.append(T.pid_loop(m, "retuned") * T.plant_tf(m))
+    twice = np.polymul([1.0, 0.0, 0.0, 0.0], np.polymul([1 / 50, 1.0], [1 / 50, 1.0]))
+    loops += [control.tf([k, 2 * k, k], twice) for k in (100.0, 3.0)]
+    for loop in loops:
+        gm_db, _, w_gm, _ = T.loop_margins(loop)
+        num, den = (np.asarray(x[0][0], float) for x in control.tfdata(loop))
+        ours_db, ours_w = linear.gain_margin(num, den)
+        assert ours_db == pytest.approx(gm_db, rel=1e-9, abs=1e-9)
+        assert ours_w == pytest.approx(w_gm, rel=1e-9)
+    # one L(jw) that never reaches -180 deg: no margin to take
+    gm_db, w_gm = linear.gain_margin(np.array([1.0]), np.array([1.0, 1.0]))
+    assert math.isinf(gm_db) and math.isnan(w_gm)
 
 
 @pytest.mark.parametrize("m", MECHS)

@@ -45,7 +45,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.linalg import expm
 
-from swcf_env.hydraulics.transfer import omega_m
+from swcf_env.hydraulics.linear import omega_m
 from swcf_env.params import (
     ASSUMPTIONS,
     CYLINDER_MECHANISMS,
