@@ -14,6 +14,15 @@ spaces, batching, ``NEXT_STEP`` autoreset, infos with ``_key`` masks and seeding
 * a waiting side spins on a sequence counter for at most ``spin_s`` (default 1 ms),
   then blocks on a semaphore, so idle workers (e.g. during a policy update) sleep.
 
+After an interrupt (``KeyboardInterrupt`` or another ``BaseException`` that is not an
+``Exception``) inside ``step``, ``reset`` or ``reset_done`` the vector env does not go on
+as if nothing happened: it cannot know how far sub-env 0 got (the interrupt may land
+inside its physics step) nor which workers' results were read, so ``step`` and
+``reset_done`` raise ``RuntimeError`` until ``reset()``, which first drains the workers
+(waits for what each was told to do, discards unread results) and then resets every
+sub-env; ``close()`` works at any time.  Workers ignore SIGINT: a terminal's Ctrl-C
+reaches the whole process group, and only the calling process acts on it.
+
 ``gym.make_vec(..., vectorization_mode="vector_entry_point")`` cannot build it:
 Gymnasium refuses that mode for specs with ``additional_wrappers`` (SWCF's
 ``EpisodeMetricsInfo``).  Make it directly::
@@ -31,6 +40,7 @@ import contextlib
 import multiprocessing as mp
 import os
 import pickle
+import signal
 import time
 import traceback
 from typing import Any
@@ -131,6 +141,7 @@ def _worker(
     index: int, env_fn: Any, shared: _Shared, sem_cmd: Any, sem_done: Any, pipe: Any, spin_s: float
 ) -> None:
     """Worker loop: wait for a command, run it on the sub-env, publish the result."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the calling process's
     env = pickle.loads(env_fn)()
     seq, flags = shared.seq, shared.flags
     obs_row, info_row = shared.obs[index], shared.info[index]
@@ -156,8 +167,11 @@ def _worker(
             elif cmd == CMD_AUTORESET:
                 obs, info = env.reset()
                 reward, term, trunc = 0.0, False, False
-            else:  # CMD_RESET: seed and options come through the pipe
-                seed, options = pipe.recv()
+            else:  # CMD_RESET: seed and options come through the pipe, tagged with the
+                # command's number (an interrupted reset may have left older ones there)
+                tag = -1
+                while tag != last:
+                    tag, seed, options = pipe.recv()
                 obs, info = env.reset(seed=seed, options=options)
                 reward, term, trunc = 0.0, False, False
             obs_row[:] = obs
@@ -268,12 +282,19 @@ class SWCFVectorEnv(VectorEnv):
             self._procs.append(p)
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._seq = 0
+        self._interrupted: str | None = None
+        """The call an interrupt stopped (``"step"`` …) until ``reset()`` drains."""
         self.closed = False
 
     # ------------------------------------------------------------------ protocol
     def _send(self, cmds: list[int]) -> None:
-        """Post command ``cmds[i]`` to each worker ``i ≥ 1`` (after its data is in)."""
+        """Post command ``cmds[i]`` to each worker ``i ≥ 1`` under a new number."""
         self._seq += 1
+        self._post(cmds)
+
+    def _post(self, cmds: list[int]) -> None:
+        """Post command ``cmds[i]`` to each worker ``i ≥ 1`` under the number ``_seq``
+        (after its data is in)."""
         seq = self._shared.seq
         for i in range(1, self.num_envs):
             seq[i, _CMD] = cmds[i]
@@ -309,8 +330,9 @@ class SWCFVectorEnv(VectorEnv):
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Reset every sub-env (``seed`` + i each, or a list of seeds)."""
-        self._check_open()
+        """Reset every sub-env (``seed`` + i each, or a list of seeds); after an interrupt,
+        drain the workers first (module docstring)."""
+        self._check_open(resetting=True)
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
         elif isinstance(seed, int):
@@ -321,9 +343,18 @@ class SWCFVectorEnv(VectorEnv):
                 raise ValueError(
                     f"seed list must have num_envs={self.num_envs} entries, got {len(seeds)}"
                 )
+        if self._interrupted is not None:
+            self._drain()
+        with self._interruptible("reset"):
+            return self._reset(seeds, options)
+
+    def _reset(
+        self, seeds: list[int | None], options: dict[str, Any] | None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        self._seq += 1
         for i in range(1, self.num_envs):
-            self._pipes[i].send((seeds[i], options))
-        self._send([CMD_RESET] * self.num_envs)
+            self._pipes[i].send((self._seq, seeds[i], options))
+        self._post([CMD_RESET] * self.num_envs)
         sh = self._shared
         errors: list[Exception] = []
         infos: dict[str, Any] = {}
@@ -348,11 +379,18 @@ class SWCFVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Step every sub-env (``NEXT_STEP`` autoreset) and batch the results."""
         self._check_open()
-        sh = self._shared
         n = self.num_envs
         actions = np.asarray(actions)
         if actions.shape[0] != n:
             raise ValueError(f"actions must have num_envs={n} rows, got shape {actions.shape}")
+        with self._interruptible("step"):
+            return self._step(actions)
+
+    def _step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        sh = self._shared
+        n = self.num_envs
         auto = self._autoreset
         if n > 1:
             sh.actions[1:] = actions[1:].reshape(n - 1, -1)
@@ -409,6 +447,10 @@ class SWCFVectorEnv(VectorEnv):
         state. Returns every row's current observation and the reset rows' infos."""
         self._check_open()
         mask = np.asarray(mask, dtype=bool).reshape(self.num_envs)
+        with self._interruptible("reset_done"):
+            return self._reset_done(mask)
+
+    def _reset_done(self, mask: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
         sh = self._shared
         if self.num_envs > 1:
             self._send([CMD_AUTORESET if m else CMD_NOOP for m in mask.tolist()])
@@ -467,9 +509,53 @@ class SWCFVectorEnv(VectorEnv):
             infos[f"_{key}"] = mask.copy()
         return infos
 
-    def _check_open(self) -> None:
+    def _check_open(self, resetting: bool = False) -> None:
         if self.closed:
             raise RuntimeError("SWCFVectorEnv is closed")
+        if self._interrupted is not None and not resetting:
+            raise RuntimeError(
+                f"SWCFVectorEnv.{self._interrupted}() was interrupted, so the sub-envs' "
+                "states are unknown: call reset() (it drains the workers first) or close()"
+            )
+
+    @contextlib.contextmanager
+    def _interruptible(self, call: str) -> Any:
+        """Mark the env interrupted when ``call`` ends by a ``BaseException`` that is not
+        an ``Exception`` (KeyboardInterrupt, SystemExit …); errors drain as they go."""
+        try:
+            yield
+        except Exception:
+            raise
+        except BaseException:
+            self._interrupted = call
+            raise
+
+    def _drain(self, timeout_s: float = 60.0) -> None:
+        """Wait until every worker has done the last command posted to it and discard its
+        unread results; raise RuntimeError (the env stays interrupted) when a worker died
+        or does not answer within ``timeout_s``."""
+        seq = self._shared.seq
+        for i in range(1, self.num_envs):
+            t_end = time.perf_counter() + timeout_s
+            seq[i, _MAIN_SLEEP] = 1
+            while seq[i, _DONE] != seq[i, _SEQ]:
+                if not self._procs[i].is_alive():
+                    raise RuntimeError(
+                        f"SWCFVectorEnv worker {i} died after an interrupt: close() this "
+                        "vector env and make a new one"
+                    )
+                if time.perf_counter() > t_end:
+                    raise RuntimeError(
+                        f"SWCFVectorEnv worker {i} did not finish its command within "
+                        f"{timeout_s} s after an interrupt: close() this vector env"
+                    )
+                self._sem_done[i].acquire(timeout=0.01)
+            seq[i, _MAIN_SLEEP] = 0
+            while self._sem_done[i].acquire(block=False):
+                pass
+            while self._pipes[i].poll():
+                self._pipes[i].recv()
+        self._interrupted = None
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the workers and close every sub-env (safe to call twice)."""

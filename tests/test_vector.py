@@ -173,3 +173,80 @@ def test_an_error_in_row_0_with_a_fault_active_keeps_worker_infos_current() -> N
     finally:
         venv.close()
         lone.close()
+
+
+def _interrupt_once(env: gym.Env) -> None:
+    """Make sub-env 0's next step raise KeyboardInterrupt after its physics advanced (so
+    its state moved on while the caller saw no result), once."""
+    physics = env.unwrapped.physics
+    advance = physics.advance
+
+    def advance_then_interrupt(*args: object, **kwargs: object) -> object:
+        physics.advance = advance
+        advance(*args, **kwargs)
+        raise KeyboardInterrupt
+
+    physics.advance = advance_then_interrupt
+
+
+@pytest.mark.parametrize("at_step", [1, 2])
+def test_after_a_keyboard_interrupt_in_sub_env_0s_step_only_reset_goes_on(at_step: int) -> None:
+    """Ctrl-C inside sub-env 0's step (at_step 2: the step that truncates, whose worker
+    infos go through the pipe): the interrupt reaches the caller; step and reset_done
+    then raise until reset(), after which every row equals that of a vector env that was
+    never interrupted, stepped with the same actions from the same seeds."""
+    kw = {"max_episode_steps": 3}
+    venv = SWCFVectorEnv("SWCF-v0", num_envs=3, **kw)
+    ref = SWCFVectorEnv("SWCF-v0", num_envs=3, **kw)
+    try:
+        rng = np.random.default_rng(4)
+        venv.reset(seed=0)
+        for t in range(at_step + 1):
+            a = rng.uniform(-1, 1, venv.action_space.shape).astype(np.float32)
+            if t == at_step:
+                _interrupt_once(venv.env)
+                with pytest.raises(KeyboardInterrupt):
+                    venv.step(a)
+            else:
+                venv.step(a)
+        with pytest.raises(RuntimeError, match=r"step\(\) was interrupted.*reset\(\)"):
+            venv.step(a)
+        with pytest.raises(RuntimeError, match="interrupted"):
+            venv.reset_done(np.ones(3, bool))
+        got, want = venv.reset(seed=7), ref.reset(seed=7)
+        np.testing.assert_array_equal(got[0], want[0])
+        _assert_infos_equal(got[1], want[1], "reset")
+        for t in range(8):  # across two autoresets
+            a = rng.uniform(-1, 1, venv.action_space.shape).astype(np.float32)
+            got, want = venv.step(a), ref.step(a)
+            for g, w in zip(got[:4], want[:4], strict=True):
+                np.testing.assert_array_equal(g, w, err_msg=f"step {t}")
+            _assert_infos_equal(got[4], want[4], f"step {t}")
+    finally:
+        venv.close()
+        ref.close()
+    assert venv.closed
+
+
+def test_close_works_right_after_an_interrupt_and_workers_ignore_sigint() -> None:
+    import multiprocessing as mp
+    import os
+    import signal
+
+    venv = SWCFVectorEnv("SWCF-v0", num_envs=2)
+    try:
+        venv.reset(seed=0)
+        workers = [p for p in mp.active_children() if p.name.startswith("SWCFVectorEnv-")]
+        assert len(workers) == 1
+        os.kill(workers[0].pid, signal.SIGINT)  # as a terminal's Ctrl-C reaches the group
+        a = np.zeros(venv.action_space.shape, np.float32)
+        venv.step(a)  # the worker is alive and answers
+        assert workers[0].is_alive()
+        _interrupt_once(venv.env)
+        with pytest.raises(KeyboardInterrupt):
+            venv.step(a)
+    finally:
+        venv.close()
+    assert not workers[0].is_alive()
+    with pytest.raises(RuntimeError, match="closed"):
+        venv.reset()
