@@ -21,7 +21,7 @@ import numpy as np
 
 from swcf_env.params import ASSUMPTIONS
 from swcf_env.physics import MAX_TIMESTEP, MIN_TIMESTEP
-from swcf_env.task import RewardWeights
+from swcf_env.task import MAX_REWARD_WEIGHT, RewardWeights
 from swcf_env.terrain import MAX_OBSTACLE_HEIGHT
 
 TERRAINS = ("step", "forest")
@@ -80,7 +80,8 @@ KEYWORDS: dict[str, Keyword] = {
     "frame_skip": Keyword("int", None, 1, MAX_FRAME_SKIP, none=True),
     "physics_timestep": Keyword("real", None, MIN_TIMESTEP, MAX_TIMESTEP, none=True, unit="s"),
     **{
-        f.name: Keyword("real", getattr(_W, f.name), 0.0) for f in dataclasses.fields(RewardWeights)
+        f.name: Keyword("real", getattr(_W, f.name), 0.0, MAX_REWARD_WEIGHT)
+        for f in dataclasses.fields(RewardWeights)
     },
     "reset_noise_scale": Keyword("real", ASSUMPTIONS.reset_angle_noise, 0.0, unit="rad"),
     "reset_position_noise": Keyword("real", ASSUMPTIONS.reset_position_noise, 0.0, 0.5, unit="m"),

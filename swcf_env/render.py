@@ -10,6 +10,9 @@ even after ``mujoco`` was imported without ``MUJOCO_GL``.  It never raises.
 from __future__ import annotations
 
 import importlib
+import math
+import numbers
+import operator
 import os
 import subprocess
 import sys
@@ -69,6 +72,10 @@ def gl_available() -> bool:
             chosen = backend
             break
     _state["backend"] = chosen
+    if candidates == [env]:
+        _state["tried"] = f"MUJOCO_GL={env} only, as set; unset it to try egl, then osmesa"
+    else:
+        _state["tried"] = ", then ".join(candidates)
     return chosen is not None
 
 
@@ -88,7 +95,7 @@ def make_renderer(
     """
     if not gl_available():
         raise RuntimeError(
-            "no OpenGL backend for offscreen rendering (tried MUJOCO_GL, egl, osmesa); "
+            f"no OpenGL backend for offscreen rendering (tried {_state['tried']}); "
             "install libegl-mesa0 libgl1-mesa-dri or libosmesa6"
         )
     return mujoco.Renderer(model, height=height, width=width, max_geom=max_geom)
@@ -127,6 +134,8 @@ def check_camera(model: mujoco.MjModel, config: Any) -> None:
     bad = sorted(set(c.default_camera_config or {}) - set(CAMERA_FIELDS))
     if bad:
         raise ValueError(f"default_camera_config keys must be in {CAMERA_FIELDS}, got {bad}")
+    for key, value in (c.default_camera_config or {}).items():
+        _check_camera_value(m, key, value)
     for flag in c.visual_options or {}:
         try:
             ok = not isinstance(flag, bool) and 0 <= int(flag) < int(mujoco.mjtVisFlag.mjNVISFLAG)
@@ -134,6 +143,41 @@ def check_camera(model: mujoco.MjModel, config: Any) -> None:
             ok = False
         if not ok:
             raise ValueError(f"visual_options keys must be mujoco.mjtVisFlag, got {flag!r}")
+
+
+def _check_camera_value(model: mujoco.MjModel, key: str, value: Any) -> None:
+    """Raise ValueError unless ``default_camera_config[key] = value`` is a valid
+    ``mujoco.MjvCamera`` setting for ``model`` (ids in range, angles in degrees finite,
+    ``distance`` > 0 m, ``lookat`` three finite numbers in m)."""
+    name = f"default_camera_config[{key!r}]"
+    ints = {
+        "type": (0, len(mujoco.mjtCamera.__members__) - 1, "a mujoco.mjtCamera"),
+        "fixedcamid": (-1, model.ncam - 1, "a camera id"),
+        "trackbodyid": (-1, model.nbody - 1, "a body id"),
+        "orthographic": (0, 1, "0 or 1"),
+    }
+    if key in ints:
+        lo, hi, what = ints[key]
+        try:
+            ok = lo <= operator.index(value) <= hi  # ints, NumPy ints, mujoco's enums
+        except TypeError:
+            ok = False
+        if not ok:
+            raise ValueError(f"{name} must be {what}, an int in [{lo}, {hi}], got {value!r}")
+        return
+    if key == "lookat":
+        try:
+            point = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            point = np.zeros(0)
+        if point.shape != (3,) or not np.all(np.isfinite(point)):
+            raise ValueError(f"{name} must be three finite numbers (x, y, z) in m, got {value!r}")
+        return
+    lo = 0.0 if key == "distance" else -math.inf  # azimuth, elevation: degrees
+    real = isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+    if not (real and math.isfinite(value) and value > lo):
+        what = "a finite distance > 0 m" if key == "distance" else "a finite angle in degrees"
+        raise ValueError(f"{name} must be {what}, got {value!r}")
 
 
 def camera(model: mujoco.MjModel, config: Any) -> int | str | mujoco.MjvCamera:

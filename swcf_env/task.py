@@ -47,9 +47,15 @@ CONTACT_FORCE_N = 50.0
 """A wheel counts as in contact above this normal force, N (≈ 3 % of its static load)."""
 
 
+MAX_REWARD_WEIGHT = 1e6
+"""Largest reward weight or paid amount: every reward term stays finite (the defaults are
+≤ 100)."""
+
+
 @dataclass(frozen=True)
 class RewardWeights:
-    """Weights of the named reward terms (Gymnasium v5 style: each a constructor kwarg).
+    """Weights of the named reward terms (Gymnasium v5 style: each a constructor kwarg),
+    each in [0, :data:`MAX_REWARD_WEIGHT`].
 
     reward = forward + success − com − tilt − effort − end_stop − tip_over
     """
@@ -71,10 +77,11 @@ class RewardWeights:
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
+            what = f"a finite number in [0, {MAX_REWARD_WEIGHT:g}]"
             if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
-                raise TypeError(f"{name} must be a finite number ≥ 0, got {value!r}")
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"{name} must be a finite number ≥ 0, got {value!r}")
+                raise TypeError(f"{name} must be {what}, got {value!r}")
+            if not (math.isfinite(value) and 0 <= value <= MAX_REWARD_WEIGHT):
+                raise ValueError(f"{name} must be {what}, got {value!r}")
             object.__setattr__(self, name, float(value))
 
 

@@ -4,6 +4,7 @@ of keywords, forest courses that can be finished, MujocoEnv conventions."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import pickle
 import sys
@@ -348,3 +349,71 @@ def test_free_camera_with_default_camera_config_renders() -> None:
     img = u.render()
     assert img.shape == (48, 64, 3) and img.std() > 0
     u.close()
+
+
+@pytest.mark.parametrize(
+    ("cfg", "match"),
+    [({"distance": "far"}, r"\['distance'\].*> 0"), ({"distance": 0.0}, "distance"),
+     ({"lookat": [0.0, 0.0]}, "lookat.*three"), ({"lookat": [0.0, math.nan, 1.0]}, "lookat"),
+     ({"trackbodyid": 999}, r"trackbodyid.*\[-1, "), ({"fixedcamid": 5}, "fixedcamid"),
+     ({"type": 7}, "mjtCamera"), ({"azimuth": "left"}, "azimuth.*degrees"),
+     ({"elevation": math.inf}, "elevation"), ({"orthographic": 2}, "orthographic")],
+)  # fmt: skip
+def test_bad_default_camera_config_values_raise_at_gym_make(cfg: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=f"default_camera_config.*{match}"):
+        gym.make("SWCF-v0", camera_name=None, default_camera_config=cfg)
+
+
+def test_every_default_camera_config_field_reaches_the_free_camera() -> None:
+    import mujoco
+
+    from swcf_env.render import camera
+
+    cfg = {"type": mujoco.mjtCamera.mjCAMERA_TRACKING, "fixedcamid": -1, "trackbodyid": 1,
+           "lookat": (0.5, 0.0, 0.4), "distance": 6.0, "azimuth": 120.0, "elevation": -15.0,
+           "orthographic": True}  # fmt: skip
+    u = SWCFEnv(camera_name=None, default_camera_config=cfg)
+    cam = camera(u.model, u.config)
+    assert isinstance(cam, mujoco.MjvCamera)
+    assert (cam.type, cam.trackbodyid, cam.orthographic) == (1, 1, 1)
+    np.testing.assert_array_equal(cam.lookat, [0.5, 0.0, 0.4])
+    assert (cam.distance, cam.azimuth, cam.elevation) == (6.0, 120.0, -15.0)
+    u.close()
+
+
+def test_reward_weights_have_a_finite_upper_bound_and_its_rewards_stay_finite() -> None:
+    from swcf_env.task import MAX_REWARD_WEIGHT
+
+    with pytest.raises(ValueError, match=r"forward_reward_weight must be .* \[0.0, 1000000.0\]"):
+        gym.make("SWCF-v0", forward_reward_weight=1e308)
+    with pytest.raises(ValueError, match="tip_over_cost"):
+        RewardWeights(tip_over_cost=1e308)
+    top = {f.name: MAX_REWARD_WEIGHT for f in dataclasses.fields(RewardWeights)}
+    e = gym.make("SWCF-v0", **top)
+    e.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        _, reward, terminated, truncated, info = e.step(rng.uniform(-1, 1, 6).astype(np.float32))
+        assert math.isfinite(reward)
+        assert all(math.isfinite(v) for k, v in info.items() if k.startswith("reward_"))
+        if terminated or truncated:
+            e.reset()
+    e.close()
+
+
+def test_the_no_gl_error_names_the_backends_it_tried(monkeypatch: pytest.MonkeyPatch) -> None:
+    from swcf_env import render
+
+    probed: list[str] = []
+    monkeypatch.setattr(render, "_probe", lambda backend: probed.append(backend) and False)
+    model = SWCFEnv().model
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    monkeypatch.setattr(render, "_state", {})
+    with pytest.raises(RuntimeError, match=r"tried MUJOCO_GL=osmesa only, as set; unset it"):
+        render.make_renderer(model)
+    assert probed == ["osmesa"]
+    monkeypatch.delenv("MUJOCO_GL")
+    monkeypatch.setattr(render, "_state", {})
+    with pytest.raises(RuntimeError, match=r"tried egl, then osmesa\)"):
+        render.make_renderer(model)
+    assert probed == ["osmesa", "egl", "osmesa"]
