@@ -45,14 +45,16 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_411:
         jobs.append(("pid", 0.4111, False))
     traces: dict[str, demo.EpisodeTrace] = {}
-    with tqdm(total=len(jobs) * 1100, unit="step", desc="simulating", mininterval=1.0) as bar:
-        for name, h, with_frames in jobs:
+    steps = [demo.episode_steps(name) for name, _, _ in jobs]  # each at its control period
+    with tqdm(total=sum(steps), unit="step", desc="simulating", mininterval=1.0) as bar:
+        for (name, h, with_frames), n in zip(jobs, steps, strict=True):
             key = name if h == height else f"{name}_411"
+            start = bar.n
             traces[key] = demo.run_episode(
                 name, h, args.seed, frame_every_s=0.4 if with_frames else None,
-                on_step=lambda inc=(1 if name == "pid" else 2): bar.update(inc),
+                on_step=lambda: bar.update(1),
             )  # fmt: skip
-        bar.update(bar.total - bar.n)  # episodes that end early (tip-over) finish the bar
+            bar.update(start + n - bar.n)  # an episode that ended early (tip-over)
     pid, conv = traces["pid"], traces["conventional"]
     print(f"\nSWCF-v0, {args.obstacle_height_mm:.1f} mm step, seed {args.seed} "
           "(paper: ADAMS/Simulink; ours: MuJoCo + hydraulic bank)\n")  # fmt: skip

@@ -16,7 +16,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import swcf_env  # noqa: F401  (registers the envs)
+import swcf_env  # registers the envs
 from agents.policies import (
     STAGES,
     CappedPIDPolicy,
@@ -25,6 +25,7 @@ from agents.policies import (
     PIDPolicy,
     ServoPolicy,
 )
+from swcf_env.config import make_config
 from swcf_env.params import PAPER_PRINTED
 
 MAX_FRAMES = 12
@@ -70,6 +71,13 @@ def make_env(
     return gym.make("SWCF-v0", obstacle_height=obstacle_height_m, **kwargs)
 
 
+def episode_steps(policy: str, **env_kwargs: Any) -> int:
+    """Control steps of a full episode (11 s of simulated time, where the env truncates)
+    of :func:`make_env`'s env for ``policy`` with ``env_kwargs``."""
+    cfg = make_config({**POLICIES[policy].env_kwargs, **env_kwargs})
+    return swcf_env.episode_steps(cfg.frame_skip, cfg.physics_timestep)
+
+
 def run_episode(
     policy: str,
     obstacle_height_m: float,
@@ -78,7 +86,8 @@ def run_episode(
     on_step: Callable[[], None] | None = None,
     **env_kwargs: Any,
 ) -> EpisodeTrace:
-    """Run one episode; capture a frame every ``frame_every_s`` (s) when given."""
+    """Run one episode; capture a frame every ``frame_every_s`` (s) when given; call
+    ``on_step()`` after each control step (at most :func:`episode_steps` times)."""
     env = make_env(policy, obstacle_height_m, render=frame_every_s is not None, **env_kwargs)
     try:
         pol = POLICIES[policy](env)

@@ -507,9 +507,15 @@ def make_residual_env(
 
 
 def register_residual_env() -> None:
-    """Register :data:`RESIDUAL_ENV_ID` with Gymnasium (idempotent); done on import."""
+    """Register :data:`RESIDUAL_ENV_ID` with Gymnasium (idempotent; it replaces the
+    placeholder ``import swcf_env`` registers); done on import."""
     from gymnasium.envs.registration import register, registry
 
+    from swcf_env import PLACEHOLDER_ENTRY_POINT
+
+    spec = registry.get(RESIDUAL_ENV_ID)
+    if spec is not None and spec.entry_point == PLACEHOLDER_ENTRY_POINT:
+        del registry[RESIDUAL_ENV_ID]
     if RESIDUAL_ENV_ID not in registry:
         register(
             id=RESIDUAL_ENV_ID,

@@ -22,6 +22,11 @@ EPISODE_STEPS = int(round(ASSUMPTIONS.episode_duration / ASSUMPTIONS.control_per
 
 ENV_IDS: dict[str, str] = {"SWCF-v0": "step", "SWCF-Forest-v1": "forest"}
 """Registered env id → its ``terrain`` keyword."""
+AGENT_ENV_IDS: dict[str, str] = {"SWCF-Residual-v0": "agents.residual"}
+"""Ids the ``agents`` package registers → the module whose import registers each. Until
+then each is a placeholder (:data:`PLACEHOLDER_ENTRY_POINT`) whose ``gym.make`` raises
+``gymnasium.error.NameNotFound`` naming that import (this package never imports agents)."""
+PLACEHOLDER_ENTRY_POINT = "swcf_env.wrappers:registered_on_import"
 
 
 def episode_steps(frame_skip: int, timestep: float = ASSUMPTIONS.timestep) -> int:
@@ -48,6 +53,14 @@ def register_envs() -> None:
                 additional_wrappers=(
                     WrapperSpec("EpisodeMetricsInfo", "swcf_env.wrappers:EpisodeMetricsInfo", {}),
                 ),
+            )
+    for env_id, module in AGENT_ENV_IDS.items():
+        if env_id not in registry:
+            register(
+                id=env_id,
+                entry_point=PLACEHOLDER_ENTRY_POINT,
+                kwargs={"env_id": env_id, "module": module},
+                disable_env_checker=True,
             )
 
 
@@ -76,4 +89,12 @@ if "gymnasium" in sys.modules:
 elif not any(isinstance(f, _RegisterOnGymnasiumImport) for f in sys.meta_path):
     sys.meta_path.insert(0, _RegisterOnGymnasiumImport())
 
-__all__ = ["ASSUMPTIONS", "ENV_IDS", "EPISODE_STEPS", "__version__", "episode_steps"]
+__all__ = [
+    "AGENT_ENV_IDS",
+    "ASSUMPTIONS",
+    "ENV_IDS",
+    "EPISODE_STEPS",
+    "PLACEHOLDER_ENTRY_POINT",
+    "__version__",
+    "episode_steps",
+]

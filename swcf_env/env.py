@@ -111,11 +111,11 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 from gymnasium.utils import EzPickle, seeding
 
+from swcf_env import episode_steps
 from swcf_env import faults as flt
 from swcf_env.actions import ActionBox, ActionMap, check_action
 from swcf_env.config import EnvConfig, check_keyword, make_config
 from swcf_env.observation import CONTACT_THRESHOLD_N, ObservationLayout, Observer
-from swcf_env.params import ASSUMPTIONS
 from swcf_env.physics import ChassisPhysics, PhysicsDivergedError
 from swcf_env.render import camera, check_camera, check_display, make_renderer, scene_option
 from swcf_env.task import CrossingTask
@@ -288,7 +288,7 @@ class SWCFEnv(gym.Env, EzPickle):
         self._task.reset(self.dt, rise)
         self._ep = _Episode(
             ActionMap(p, c.action_mode, c.drive_mode == "action"), schedule, p.time,
-            int(np.ceil(ASSUMPTIONS.episode_duration / self.dt - 0.5)), self.dt, c.frame_skip,
+            episode_steps(c.frame_skip, c.physics_timestep), self.dt, c.frame_skip,
             c.action_mode,
         )  # fmt: skip
         obs, _ = self._observe()

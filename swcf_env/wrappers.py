@@ -1,11 +1,22 @@
-"""Wrappers registered with the environments."""
+"""Wrappers registered with the environments, and the placeholder of the ids that the
+``agents`` package registers."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NoReturn
 
 import gymnasium as gym
+from gymnasium.error import NameNotFound
 from gymnasium.utils import RecordConstructorArgs
+
+
+def registered_on_import(env_id: str, module: str, **kwargs: Any) -> NoReturn:
+    """Entry point of a placeholder id (:data:`swcf_env.AGENT_ENV_IDS`): raise
+    ``NameNotFound`` saying which import registers ``env_id``."""
+    raise NameNotFound(
+        f"{env_id} is registered by `import {module}` (part of swcf-env, not imported by "
+        f"`import swcf_env`): import it before gym.make({env_id!r})"
+    )
 
 
 class EpisodeMetricsInfo(gym.Wrapper, RecordConstructorArgs):

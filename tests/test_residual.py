@@ -510,3 +510,32 @@ def test_forest_courses_cli_rejects_a_negative_prior(capsys: pytest.CaptureFixtu
     with pytest.raises(SystemExit) as exc:
         main(["--priors", "-1"])
     assert exc.value.code == 2 and "prior_gain" in capsys.readouterr().err
+
+
+def test_the_residual_id_after_import_swcf_env_alone_names_the_import_that_registers_it() -> None:
+    """A fresh process: gym.make of the residual id after `import swcf_env` only says
+    which import registers it; after that import the same call makes the env, with no
+    registry warning."""
+    import subprocess
+    import sys
+
+    code = (
+        "import warnings\n"
+        "warnings.simplefilter('error')\n"
+        "import gymnasium as gym\n"
+        "import swcf_env\n"
+        "try:\n"
+        "    gym.make('SWCF-Residual-v0')\n"
+        "except gym.error.NameNotFound as exc:\n"
+        "    print('refused:', exc)\n"
+        "import agents.residual\n"
+        "env = gym.make('SWCF-Residual-v0')\n"
+        "print('made:', type(env.unwrapped).__name__, env.action_space.shape)\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    refused, made = proc.stdout.splitlines()
+    assert "`import agents.residual`" in refused and "SWCF-Residual-v0" in refused
+    assert made == "made: SWCFEnv (6,)"

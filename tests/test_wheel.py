@@ -4,44 +4,18 @@ the README's commands from an empty folder (``.ci/run`` stage 2; a few minutes).
 from __future__ import annotations
 
 import math
-import os
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from wheel_venv import ROOT, install_wheel
+from wheel_venv import run as _run
 
 pytestmark = pytest.mark.extras
-ROOT = Path(__file__).resolve().parent.parent
-
-
-def _run(cmd: list[str], cwd: Path, timeout: int = 900) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
-    assert proc.returncode == 0, f"{cmd}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
-    return proc
-
-
-# not copied to the build's source tree: venvs, run and build outputs, caches
-_NOT_SOURCE = shutil.ignore_patterns(
-    ".git", ".venv*", "runs", "out", "build", "dist", "*.egg-info", "__pycache__", ".*_cache"
-)
 
 
 def test_wheel_in_a_fresh_venv_runs_from_an_empty_folder(tmp_path: Path) -> None:
-    # built from a copy: setuptools writes build/ and *.egg-info into the tree it builds,
-    # which other .ci/run lanes' editable installs of the checkout also write
+    bin_ = install_wheel(tmp_path)  # no extras
     src = tmp_path / "src"
-    shutil.copytree(ROOT, src, ignore=_NOT_SOURCE)
-    dist = tmp_path / "dist"
-    _run([sys.executable, "-m", "build", "--wheel", "--outdir", str(dist), str(src)], tmp_path)
-    (wheel,) = dist.glob("swcf_env-*.whl")
-    venv = tmp_path / "venv"
-    _run([sys.executable, "-m", "venv", str(venv)], tmp_path)
-    pip, bin_ = str(venv / "bin" / "pip"), venv / "bin"
-    _run([pip, "install", "-q", "torch==2.13.0"], tmp_path)
-    _run([pip, "install", "-q", str(wheel)], tmp_path)
     work = tmp_path / "empty"
     work.mkdir()
     where = _run([str(bin_ / "python"), "-c", "import agents, swcf_env; "
