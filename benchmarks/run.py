@@ -33,8 +33,10 @@ formed per round):
   and ``swcf_vector2`` (:class:`agents.vec_env.SWCFSB3VecEnv`, what
   ``swcf train --vec-env swcf`` uses);
   ``dummy1`` is the 1-env run of the same round.
-* ``startup_s.*`` — wall s of a fresh ``swcf --help`` / ``swcf --version`` process and of
-  ``import swcf_env`` inside a fresh interpreter (lazy imports; medians of 5).
+* ``startup_s.*`` — wall s of a fresh ``swcf --help`` / ``swcf --version`` process, of
+  ``import swcf_env`` inside a fresh interpreter (lazy imports), of a whole fresh process
+  that makes and resets ``SWCF-v0`` (``first_make_reset``), and of ``swcf evaluate --model``
+  with a missing run folder, a bad-path error (``evaluate_missing_model``; medians of 5).
 * ``pid_episode.physics_floor_s`` — the PID episode's recorded controls replayed by plain
   ``mj_step``: the physics alone.
 * ``hydraulics_us_per_substep`` — :meth:`CylinderBank.step` alone (plain Python), and
@@ -50,6 +52,7 @@ import os
 import platform
 import statistics
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -438,25 +441,33 @@ def ppo_fps(env_id: str, total_steps: int, seed: int = 0) -> float:
 
 def startup_s(repeats: int = 5) -> dict[str, list[float]]:
     """Wall s of fresh processes: ``swcf --help``, ``swcf --version``, ``python -c pass``
-    (the interpreter alone), and ``import swcf_env`` timed inside a fresh interpreter."""
+    (the interpreter alone), the first ``gym.make("SWCF-v0")`` + ``reset`` (the whole
+    process), ``swcf evaluate --model`` of a missing folder (exit 2, the whole process),
+    and ``import swcf_env`` timed inside a fresh interpreter."""
     import shutil
     import subprocess
 
     swcf = shutil.which("swcf") or str(Path(sys.executable).with_name("swcf"))
     probe = "import time; t = time.perf_counter(); import swcf_env; print(time.perf_counter() - t)"
-    out: dict[str, list[float]] = {
-        k: [] for k in ("swcf_help", "swcf_version", "python_bare", "import_swcf_env")
-    }
+    make_reset = "import gymnasium as gym, swcf_env; gym.make('SWCF-v0').reset(seed=0)"
+    missing = str(Path(tempfile.gettempdir()) / "swcf-benchmark-no-such-run")
+    keys = ("swcf_help", "swcf_version", "python_bare", "import_swcf_env", "first_make_reset",
+            "evaluate_missing_model")  # fmt: skip
+    out: dict[str, list[float]] = {k: [] for k in keys}
 
-    def wall(cmd: list[str]) -> float:
+    def wall(cmd: list[str], returncode: int = 0) -> float:
         t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True)
+        proc = subprocess.run(cmd, check=False, capture_output=True)
+        if proc.returncode != returncode:
+            raise RuntimeError(f"{cmd} exited {proc.returncode}: {proc.stderr[-500:]!r}")
         return time.perf_counter() - t0
 
     for _ in range(repeats):
         out["swcf_help"].append(wall([swcf, "--help"]))
         out["swcf_version"].append(wall([swcf, "--version"]))
         out["python_bare"].append(wall([sys.executable, "-c", "pass"]))
+        out["first_make_reset"].append(wall([sys.executable, "-c", make_reset]))
+        out["evaluate_missing_model"].append(wall([swcf, "evaluate", "--model", missing], 2))
         proc = subprocess.run(
             [sys.executable, "-c", probe], check=True, capture_output=True, text=True
         )
@@ -591,7 +602,7 @@ def independent_processes_rate(k: int, seconds: float) -> float:
 # --------------------------------------------------------------------------- the run
 def run_startup(runs: dict[str, list[float]], log: Callable[[str], None] = print) -> None:
     """Append the ``startup_s.*`` rows to ``runs``."""
-    log("start-up: swcf --help / --version, import swcf_env (fresh processes)")
+    log("start-up: swcf --help / --version, import swcf_env, first make + reset, a bad path")
     for key, values in startup_s().items():
         runs.setdefault(f"startup_s.{key}", []).extend(values)
 
