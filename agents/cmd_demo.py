@@ -1,8 +1,10 @@
 """``swcf demo``: the main job — the paper's PID chassis crossing the 300 mm step.
 
 Prints the paper's metrics for PID and conventional control side by side with the
-paper's values, the crossing timeline, and writes the plots (Figs. 13–17 style), an
-image strip of the crossing (Figs. 11–12 style) and a GIF into ``--out``.
+paper's values — one seeded episode, then their means over ``--seeds`` seeds with 95 %
+BCa intervals (the claim: one episode's roll can rank the two either way) — the crossing
+timeline, and writes the plots (Figs. 13–17 style), an image strip of the crossing (Figs.
+11–12 style) and a GIF into ``--out``.
 """
 
 from __future__ import annotations
@@ -10,6 +12,19 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+
+from agents.cli_types import nonneg_int
+
+RATE_SEEDS = 20
+"""Default ``--seeds``: the benchmark's seeds 0–19."""
+
+
+def rate_seeds(text: str) -> int:
+    """An ``argparse`` type: 0 (no rates) or an integer ≥ 2 (an interval needs two)."""
+    value = nonneg_int(text)
+    if value == 1:
+        raise argparse.ArgumentTypeError("must be 0 (no rates) or ≥ 2 (an interval needs two)")
+    return value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,6 +38,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--no-411", action="store_true", help="skip the 411.1 mm limit case (Figs. 16-17)"
     )
     parser.add_argument("--no-render", action="store_true", help="skip the image strip and GIF")
+    parser.add_argument(
+        "--seeds",
+        type=rate_seeds,
+        default=RATE_SEEDS,
+        help="seeds 0…N−1 of the PID and open-loop rates (mean [95 %% BCa]); 0: none "
+        "(default %(default)s)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -46,7 +68,11 @@ def run(args: argparse.Namespace) -> int:
         jobs.append(("pid", 0.4111, False))
     traces: dict[str, demo.EpisodeTrace] = {}
     steps = [demo.episode_steps(name) for name, _, _ in jobs]  # each at its control period
-    with tqdm(total=sum(steps), unit="step", desc="simulating", mininterval=1.0) as bar:
+    rates = ("pid", "conventional") if args.seeds else ()
+    rate_steps = {name: demo.episode_steps(name) for name in rates}
+    total = sum(steps) + args.seeds * sum(rate_steps.values())
+    cis: dict[str, dict] = {}
+    with tqdm(total=total, unit="step", desc="simulating", mininterval=1.0) as bar:
         for (name, h, with_frames), n in zip(jobs, steps, strict=True):
             key = name if h == height else f"{name}_411"
             start = bar.n
@@ -55,10 +81,25 @@ def run(args: argparse.Namespace) -> int:
                 on_step=lambda: bar.update(1),
             )  # fmt: skip
             bar.update(start + n - bar.n)  # an episode that ended early (tip-over)
+        if rates:
+            from agents.benchmark import reference_cis
+
+        for name in rates:
+            n = rate_steps[name]
+            cis[name] = reference_cis(
+                name, height, args.seeds, on_episode=lambda _rec, n=n: bar.update(n)
+            )
     pid, conv = traces["pid"], traces["conventional"]
     print(f"\nSWCF-v0, {args.obstacle_height_mm:.1f} mm step, seed {args.seed} "
           "(paper: ADAMS/Simulink; ours: MuJoCo + hydraulic bank)\n")  # fmt: skip
     print(demo.comparison_table(pid, conv))
+    if cis:
+        print(
+            f"\nThe same over seeds 0–{args.seeds - 1}, mean [95 % BCa] (the claims: one "
+            "episode's roll can rank PID and open loop either way)\n"
+        )
+        print(demo.rate_table(cis["pid"], cis["conventional"], args.seeds))
+        print()
     held = traces["hold"].metrics
     print(
         f"legs held (zero stroke action, no crossing sequence): success {held['success']}, "

@@ -170,6 +170,30 @@ def comparison_table(pid: EpisodeTrace, conv: EpisodeTrace) -> str:
     return "\n".join(lines)
 
 
+def rate_table(pid: dict[str, dict], conv: dict[str, dict], n_seeds: int) -> str:
+    """The paper's metrics as means over ``n_seeds`` seeds with their 95 % BCa intervals
+    (:func:`agents.benchmark.reference_cis` of the PID and the open loop), beside the
+    paper's values (text table)."""
+    p = PAPER_PRINTED
+
+    def cell(ci: dict, scale: float = 1.0) -> str:
+        return f"{scale * ci['mean']:.2f} [{scale * ci['lo']:.2f}, {scale * ci['hi']:.2f}]"
+
+    lines = [
+        f"{'metric':32s} {'PID paper':>10s} {'PID ours':>22s} {'conv paper':>11s}"
+        f" {'conv ours':>22s}",
+        "-" * 101,
+        f"{'crossing success (%)':32s} {100.0:>10.2f} {cell(pid['success'], 100):>22s}"
+        f" {100.0:>11.2f} {cell(conv['success'], 100):>22s}",
+    ]
+    for key, label, unit in PAPER_ROWS:
+        lines.append(
+            f"{label + ' (' + unit + ')':32s} {p['pid_' + key]:>10.2f} {cell(pid[key]):>22s}"
+            f" {p['conventional_' + key]:>11.2f} {cell(conv[key]):>22s}"
+        )
+    return "\n".join(lines)
+
+
 def timeline_table(trace: EpisodeTrace) -> str:
     """When each stage started (s) beside the paper's Fig. 13 timeline."""
     p = PAPER_PRINTED
