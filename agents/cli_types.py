@@ -3,7 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import os
+import sys
+import tempfile
+from pathlib import Path
 
 
 def int_at_least(minimum: int) -> object:
@@ -40,3 +45,41 @@ def nonneg_float(text: str) -> float:
 
 
 nonneg_float.__name__ = "float ≥ 0"
+
+
+def report_error(command: str, exc: object) -> int:
+    """Print ``swcf COMMAND: message`` on stderr as one line (a long message cut); 2."""
+    from agents.run_folder import one_line
+
+    print(f"swcf {command}: {one_line(exc)}", file=sys.stderr)
+    return 2
+
+
+def check_writable(path: Path, option: str) -> None:
+    """Fail before the work when ``path`` could not be written: its folder is created and
+    a temporary file tried there (and removed); ``path`` itself is not touched.
+
+    :raises OSError: naming ``option`` and ``path``.
+    """
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.is_dir():
+            raise IsADirectoryError(f"{path} is a folder")
+        with tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}."):
+            pass
+    except OSError as exc:
+        raise OSError(f"{option} {path}: {exc}") from exc
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` whole or not at all: a temporary file beside it, then
+    ``os.replace`` (an error or Ctrl-C leaves no partial or empty ``path``)."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise

@@ -15,6 +15,33 @@ def shipped_configs() -> dict[str, Path]:
     return {p.stem: p for p in sorted(root.glob("*.yaml"))}
 
 
+SHIPPED_CONFIG_DIR = "agents/configs"
+"""Where the shipped configs sit in the source tree (the commands in the docs name it)."""
+
+
+def find_config(spec: str | Path) -> Path:
+    """The config file ``spec`` names: an existing file, else a shipped config by name —
+    ``residual_ppo``, ``residual_ppo.yaml`` or ``agents/configs/residual_ppo.yaml`` (the
+    source-tree path, so the documented commands work from any folder after a wheel
+    install).
+
+    :raises FileNotFoundError: neither; the message lists the shipped names.
+    """
+    path = Path(spec)
+    if path.is_file():
+        return path
+    configs = shipped_configs()
+    text = str(spec).replace("\\", "/")
+    parent, _, name = text.rpartition("/")
+    stem = name[: -len(".yaml")] if name.endswith(".yaml") else name
+    if parent in ("", SHIPPED_CONFIG_DIR, f"./{SHIPPED_CONFIG_DIR}") and stem in configs:
+        return configs[stem]
+    raise FileNotFoundError(
+        f"config file not found: {spec} (a YAML file, or a shipped config by name: "
+        f"{', '.join(configs)}; swcf config NAME prints one)"
+    )
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``swcf config``."""
     parser.add_argument("name", nargs="?", help="config name (e.g. ppo); none: list them")

@@ -8,7 +8,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from agents.cli_types import nonneg_float, positive_int, seed_type
+from agents.cli_types import (
+    check_writable,
+    nonneg_float,
+    positive_int,
+    report_error,
+    seed_type,
+    write_text_atomic,
+)
 
 REFERENCE_POLICY_NAMES = ("conventional", "pid", "pid_capped", "servo")
 """Keys of :data:`agents.evaluate.REFERENCE_POLICIES` (no SB3 import for ``--help``)."""
@@ -114,7 +121,14 @@ def evaluate_from_args(args: argparse.Namespace) -> dict[str, Any]:
                     del env_kwargs[n]
         name = f"{policy.algo}:{args.model}" + (f"/{model_file}" if model_file else "")
     else:
+        from agents.run_folder import package_env_ids
+
         env_id = args.env_id or "SWCF-v0"
+        if env_id not in package_env_ids():
+            raise ValueError(
+                f"--policy {args.policy} acts on the chassis: --env-id must be one of "
+                f"{package_env_ids()}, got {env_id!r}"
+            )
         env_kwargs = {**reference_policy_env_kwargs(args.policy), **overrides}
         policy = reference_policy_factory(args.policy)
         name = args.policy
@@ -141,31 +155,25 @@ def evaluate_from_args(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Evaluate, print the table, write ``--json``; 2 on a usage error."""
+    """Evaluate, print the table, write ``--json`` (whole, on success only); 2 on an error
+    (one line on stderr)."""
     import gymnasium as gym
 
     from agents.evaluate import format_table, to_jsonable
 
-    if args.json is not None:  # before the evaluation, not after it
-        try:
-            args.json.parent.mkdir(parents=True, exist_ok=True)
-            with open(args.json, "a"):
-                pass
-        except OSError as exc:
-            print(f"swcf evaluate: --json {args.json}: {exc}", file=sys.stderr)
-            return 2
     try:
+        if args.json is not None:  # before the evaluation, not after it
+            check_writable(args.json, "--json")
         result = evaluate_from_args(args)
-    except (OSError, ValueError, RuntimeError, gym.error.Error) as exc:
-        print(f"swcf evaluate: {exc}", file=sys.stderr)
-        return 2
+        text = json.dumps(to_jsonable(result), indent=2, allow_nan=False)
+    except (OSError, ValueError, TypeError, RuntimeError, gym.error.Error) as exc:
+        return report_error("evaluate", exc)
     print(f"{result['policy']} on {result['env_id']} {result['env_kwargs']}")
     print(format_table(result))
     if args.json is not None:
         try:
-            args.json.write_text(json.dumps(to_jsonable(result), indent=2, allow_nan=False))
+            write_text_atomic(args.json, text)
         except OSError as exc:
-            print(f"swcf evaluate: --json {args.json}: {exc}", file=sys.stderr)
-            return 2
+            return report_error("evaluate", f"--json {args.json}: {exc}")
         print(f"wrote {args.json}")
     return 0

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import functools
+import os
 import sys
 from pathlib import Path
 
-from agents.cli_types import nonneg_int, positive_int, seed_type
+from agents.cli_types import nonneg_int, positive_int, report_error, seed_type
 
 ALGO_NAMES = ("ppo", "sac", "td3", "ars")
 """Keys of :data:`agents.train.ALGOS` (here so ``swcf --help`` needs no SB3 import)."""
@@ -22,11 +24,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--config",
-        type=Path,
         default=None,
-        help="rl_zoo3-format YAML (default: the shipped agents/configs/ALGO.yaml)",
+        metavar="FILE|NAME",
+        help="rl_zoo3-format YAML, or a shipped config by name (swcf config lists them: "
+        "residual_ppo, scratch_ppo_2ms, …) (default: the shipped ALGO; on --resume the "
+        "run's own hyperparameters)",
     )
-    parser.add_argument("--env-id", default="SWCF-v0", help="env id block of the config")
+    parser.add_argument(
+        "--env-id",
+        default=None,
+        help="env id block of the config (default SWCF-v0; on --resume the run's)",
+    )
     parser.add_argument(
         "--timesteps",
         type=positive_int,
@@ -37,7 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--n-envs", type=positive_int, default=None, help="override n_envs")
     parser.add_argument("--out", type=Path, default=None, help="run folder (default runs/ALGO)")
     parser.add_argument(
-        "--resume", type=Path, default=None, help="checkpoint .zip or run folder to continue"
+        "--resume",
+        default=None,
+        help="checkpoint .zip, run folder or pretrained:NAME to continue (checked as "
+        "evaluate checks it: manifest, statistics)",
     )
     parser.add_argument(
         "--eval-freq",
@@ -80,45 +91,66 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def run(args: argparse.Namespace) -> int:
-    """Train; exit code 0, 130 after Ctrl-C (checkpoint saved), 2 on an error (a message)."""
-    import gymnasium as gym
-
-    from agents.train import apply_overrides, load_config, read_run_config, train
-
-    def fail(msg: object) -> int:
-        print(f"swcf train: {msg}", file=sys.stderr)
-        return 2
-
+def available_cores() -> int:
+    """CPU cores this process may run on (its affinity mask; ``os.cpu_count()`` where
+    there is none)."""
     try:
-        config = load_config(args.config, args.algo, args.env_id)
-    except (OSError, ValueError, gym.error.Error) as exc:
-        return fail(exc)
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not on Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Train; exit code 0, 130 after Ctrl-C (checkpoint saved), 2 on an error (one line)."""
     out = args.out
-    if args.resume is not None:
-        # The run folder the checkpoint belongs to: its algo must match; default --out.
-        r = Path(args.resume)
-        run_dir = r if r.is_dir() else r.parent
-        if run_dir.name in ("checkpoints", "eval"):
-            run_dir = run_dir.parent
-        if out is None:
-            out = run_dir
-        try:
-            prev = read_run_config(run_dir)
-        except (FileNotFoundError, ValueError):
-            prev = {}
-        if prev.get("algo") not in (None, args.algo):
-            return fail(f"{run_dir} was trained with {prev.get('algo')}, not {args.algo}")
+    if args.resume is not None and out is None and not str(args.resume).startswith("pretrained:"):
+        r = Path(args.resume)  # continue in the run folder the checkpoint belongs to
+        out = r if r.is_dir() else r.parent
+        if out.name in ("checkpoints", "eval"):
+            out = out.parent
     if out is None:
         out = Path("runs") / args.algo
-    extra = {"max_episode_steps": args.max_episode_steps} if args.max_episode_steps else None
+    what = f"--resume {args.resume}" if args.resume is not None else f"--config {args.config}"
+    # the first line before torch and stable-baselines3 are imported (seconds)
+    print(f"swcf train: {args.algo}, {what} → {out}", flush=True)
+
+    import gymnasium as gym
+
+    from agents.run_folder import read_run_config, run_dir_of
+    from agents.train import apply_overrides, load_config, parse_block, train
+
+    fail = functools.partial(report_error, "train")
     try:
+        prev: dict = {}
+        run_dir = out
+        if args.resume is not None:
+            run_dir = run_dir_of(args.resume)
+            try:
+                prev = read_run_config(run_dir)
+            except FileNotFoundError:
+                prev = {}
+            if prev.get("algo") not in (None, args.algo):
+                return fail(f"{run_dir} was trained with {prev.get('algo')}, not {args.algo}")
+        if args.config is None and prev.get("hyperparams") is not None:
+            # resume with the run's own hyperparameters and env id
+            env_id = args.env_id or str(prev.get("env_id", "SWCF-v0"))
+            config = parse_block(
+                dict(prev["hyperparams"]), args.algo, env_id, source=str(run_dir / "config.yaml")
+            )
+        else:
+            config = load_config(args.config, args.algo, args.env_id or "SWCF-v0")
+        extra = {"max_episode_steps": args.max_episode_steps} if args.max_episode_steps else None
         config = apply_overrides(
             config, timesteps=args.timesteps, n_envs=args.n_envs, env_kwargs=extra
         )
-    except ValueError as exc:
-        return fail(exc)
-    try:
+        cores = available_cores()
+        if args.n_envs is None and config.n_envs > cores:
+            print(
+                f"swcf train: n_envs {config.n_envs} of the config capped at {cores}, the "
+                f"cores available (--n-envs {config.n_envs} keeps it)",
+                file=sys.stderr,
+            )
+            config = apply_overrides(config, n_envs=cores)
         result = train(
             config,
             out,
@@ -134,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
             trust=args.trust,
             vec_env=args.vec_env,
         )
-    except (OSError, ValueError, gym.error.Error) as exc:  # e.g. a corrupted checkpoint
+    except (OSError, ValueError, TypeError, gym.error.Error) as exc:  # e.g. a corrupted file
         return fail(exc)
     if result.non_finite:
         return fail(result.non_finite)

@@ -35,32 +35,24 @@ from __future__ import annotations
 import importlib
 import math
 from collections.abc import Callable, Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecNormalize
 
-from agents.safe_load import (
-    find_vecnormalize,
-    load_sb3_model,
-    load_vecnormalize,
-    resolve_run_dir,
-    verify_manifest,
-)
-from agents.train import (
-    ALGOS,
+from agents.run_folder import (  # noqa: F401 - LoadedModel, load_model: re-exported
     MODEL_FILE,
-    _import_env_package,
-    check_checkpoint,
-    checkpoint_vecnormalize_path,
-    parse_block,
-    read_run_config,
+    LoadedModel,
+    frozen_vecnormalize,
+    load_model,
+    one_line,
+    quote,
 )
+from agents.train import _import_env_package
 
 SCALAR_METRICS = (
     "com_fluctuation_mm",
@@ -95,134 +87,8 @@ Policy = Any
 
 
 # --------------------------------------------------------------------------- loading
-def _frozen_vecnormalize(
-    path: str | Path,
-    observation_space: spaces.Space,
-    action_space: spaces.Space,
-    *,
-    trust: bool = False,
-) -> VecNormalize:
-    """Load VecNormalize statistics frozen (``training=False``, ``norm_reward=False``);
-    ``.npz`` (a ``.pkl`` only with ``trust``: :func:`agents.safe_load.load_vecnormalize`)."""
-
-    class _SpacesOnly(gym.Env):
-        def __init__(self) -> None:
-            self.observation_space = observation_space
-            self.action_space = action_space
-
-    vn = load_vecnormalize(path, DummyVecEnv([_SpacesOnly]), trust=trust)
-    vn.training = False
-    vn.norm_reward = False
-    return vn
-
-
-@dataclass
-class LoadedModel:
-    """A trained model and its frozen observation normalisation, usable as a policy."""
-
-    model: BaseAlgorithm
-    vecnormalize: VecNormalize | None
-    algo: str
-    env_id: str
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
-    run_dir: Path | None = None
-    config: dict[str, Any] = field(default_factory=dict)
-
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        """SB3's ``predict`` on the normalised observation."""
-        obs = observation
-        if self.vecnormalize is not None:
-            obs = self.vecnormalize.normalize_obs(np.asarray(observation))
-        return self.model.predict(
-            obs, state=state, episode_start=episode_start, deterministic=deterministic
-        )
-
-
-def load_model(
-    run_dir: str | Path,
-    *,
-    algo: str | None = None,
-    model_file: str = MODEL_FILE,
-    trust: bool = False,
-) -> LoadedModel:
-    """Load ``run_dir/model.zip`` (algo from ``config.yaml``) with its VecNormalize frozen.
-
-    Nothing is unpickled unless ``trust`` (:mod:`agents.safe_load`): the model's serialized
-    entries are rebuilt from ``config.yaml`` and the env's spaces, the statistics are
-    ``.npz``; a folder with a ``SHA256SUMS`` manifest is checked against it first.
-
-    :param run_dir: a folder written by ``swcf train``, or ``pretrained:<algo>``.
-    :param algo: needed only when the folder has no ``config.yaml``.
-    :param model_file: e.g. ``eval/best_model.zip`` or ``checkpoints/rl_model_N_steps.zip``;
-        the VecNormalize file next to it is used (``best_vecnormalize.npz`` for the best model).
-    :raises ValueError: a corrupted file, a manifest mismatch, or a pickle without ``trust``.
-    """
-    root = resolve_run_dir(run_dir)
-    if not root.is_dir():
-        raise FileNotFoundError(f"run folder not found: {root}")
-    verify_manifest(root)
-    try:
-        cfg = read_run_config(root)
-    except FileNotFoundError:
-        if algo is None:
-            raise
-        cfg = {"algo": algo, "env_id": "SWCF-v0", "hyperparams": {}}
-    name = algo or cfg["algo"]
-    if name not in ALGOS:
-        raise ValueError(f"{root}: unknown algo {name!r}; expected one of {sorted(ALGOS)}")
-    path = root / model_file
-    if not path.is_file():
-        raise FileNotFoundError(f"model not found: {path}")
-    check_checkpoint(path)
-    env_id = str(cfg.get("env_id", "SWCF-v0"))
-    hyper = dict(cfg.get("hyperparams") or {})
-    env_kwargs = dict(hyper.get("env_kwargs") or {})
-    block = parse_block(
-        {"n_timesteps": 1, "policy": "MlpPolicy", **hyper},
-        name,
-        env_id,
-        source=str(root / "config.yaml"),
-    )
-    env = _make_env(env_id, env_kwargs)
-    obs_space, act_space = env.observation_space, env.action_space
-    env.close()
-    try:
-        model = load_sb3_model(
-            ALGOS[name],
-            path,
-            observation_space=obs_space,
-            action_space=act_space,
-            policy=block.policy,
-            policy_kwargs=block.policy_kwargs,
-            algo_kwargs=block.algo_kwargs,
-            trust=trust,
-            device="cpu",
-        )
-    except (KeyError, RuntimeError, TypeError, EOFError) as exc:
-        raise ValueError(
-            f"{path} could not be loaded as a {name} model: {type(exc).__name__}: {exc}"
-        ) from exc
-    vn_path = find_vecnormalize(checkpoint_vecnormalize_path(path))
-    vn = (
-        _frozen_vecnormalize(vn_path, model.observation_space, model.action_space, trust=trust)
-        if vn_path is not None
-        else None
-    )
-    return LoadedModel(
-        model=model,
-        vecnormalize=vn,
-        algo=name,
-        env_id=env_id,
-        env_kwargs=env_kwargs,
-        run_dir=root,
-        config=cfg,
-    )
+# load_model and LoadedModel live in agents.run_folder (the one module that reads run
+# folders) and are importable from here as before.
 
 
 def reference_policy_class(name: str) -> type:
@@ -282,7 +148,10 @@ def _resolve_policy(policy: Policy, env: gym.Env) -> Any:
 def _make_env(env_id: str, env_kwargs: Mapping[str, Any] | None) -> gym.Env:
     _import_env_package(env_id)
     kwargs = dict(env_kwargs or {})  # SWCF envs truncate at 11 s whatever frame_skip is
-    env = gym.make(env_id, **kwargs)
+    try:
+        env = gym.make(env_id, **kwargs)
+    except TypeError as exc:  # a keyword the env does not take, or of the wrong type
+        raise ValueError(f"{env_id} with {quote(kwargs)}: {one_line(exc, 300)}") from exc
     if not isinstance(env.action_space, spaces.Box):
         env.close()
         raise TypeError(f"{env_id}: only Box action spaces are supported, got {env.action_space}")
@@ -398,12 +267,29 @@ def _policy_and_vn(
     policy: Policy, env: gym.Env, vecnormalize_path: str | Path | None
 ) -> tuple[Any, VecNormalize | None]:
     pol = _resolve_policy(policy, env)
+    if isinstance(pol, LoadedModel):
+        _check_spaces(pol, env)
     vn = None
     if vecnormalize_path is not None:
         if isinstance(pol, LoadedModel) and pol.vecnormalize is not None:
             raise ValueError("LoadedModel already normalises; do not pass vecnormalize_path too")
-        vn = _frozen_vecnormalize(vecnormalize_path, env.observation_space, env.action_space)
+        vn = frozen_vecnormalize(vecnormalize_path, env.observation_space, env.action_space)
     return pol, vn
+
+
+def _check_spaces(loaded: LoadedModel, env: gym.Env) -> None:
+    """A model acts only on an env with its own observation and action shapes."""
+    spec = getattr(env, "spec", None)
+    name = spec.id if spec is not None else type(env.unwrapped).__name__
+    for what, mine, theirs in (
+        ("observation", loaded.model.observation_space, env.observation_space),
+        ("action", loaded.model.action_space, env.action_space),
+    ):
+        if mine.shape != theirs.shape:
+            raise ValueError(
+                f"the {loaded.algo} model of {loaded.env_id} takes {what}s of shape "
+                f"{mine.shape}; {name} has {theirs.shape}"
+            )
 
 
 def evaluate_policy_episodes(

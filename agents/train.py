@@ -47,8 +47,6 @@ import multiprocessing
 import re
 import signal
 import sys
-import zipfile
-import zlib
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -79,12 +77,25 @@ from stable_baselines3.common.vec_env import (
 
 from agents.learning_curve import LearningCurveEval
 from agents.residual import RESIDUAL_ENV_ID  # registers the residual env id
-from agents.safe_load import (
+from agents.run_folder import (
+    CHECKPOINT_PREFIX,
+    CONFIG_FILE,
+    MANIFEST_FILE,
+    MODEL_FILE,
+    VECNORM_FILE,
     UntrustedFileError,
-    find_vecnormalize,
+    check_checkpoint,  # noqa: F401 - re-exported (old home)
+    checkpoint_vecnormalize_path,
     load_sb3_model,
     load_vecnormalize,
+    open_checkpoint,
+    quote,
+    read_run_config,  # noqa: F401 - re-exported (old home)
+    read_yaml,
+    replay_buffer_path,
+    resolve_checkpoint,  # noqa: F401 - re-exported (old home)
     save_vecnormalize,
+    verify_manifest,
 )
 from swcf_env.wrappers import EpisodeMetricsInfo
 
@@ -126,11 +137,6 @@ Augmented Random Search, imported on first use)."""
 CONFIG_DIR = Path(str(resources.files("agents") / "configs"))
 """The shipped configs (package data ``agents/configs``; default per algorithm: ``<algo>.yaml``)."""
 
-MODEL_FILE = "model.zip"
-VECNORM_FILE = "vecnormalize.npz"
-CONFIG_FILE = "config.yaml"
-CHECKPOINT_PREFIX = "rl_model"
-
 ZOO_KEYS: frozenset[str] = frozenset(
     {
         "n_timesteps",
@@ -157,6 +163,8 @@ _NOT_FROM_CONFIG = frozenset(
 )
 _SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 _CALLBACK_MODULES = ("agents.", "stable_baselines3.", "sb3_contrib.", "rl_zoo3.")
+MAX_EXPR_CHARS = 10_000
+"""Longest ``policy_kwargs``/``normalize`` expression string :func:`parse_python_expr` reads."""
 
 
 # --------------------------------------------------------------------------- safe parsing
@@ -192,10 +200,13 @@ def parse_python_expr(text: str, *, what: str = "expression") -> Any:
     :raises ValueError: on anything else, naming the offending piece.
     """
     names = _safe_names()
+    if len(text) > MAX_EXPR_CHARS:
+        raise ValueError(f"{what}: longer than {MAX_EXPR_CHARS} characters: {quote(text)}")
     try:
         tree = ast.parse(text.strip(), mode="eval")
-    except SyntaxError as exc:
-        raise ValueError(f"{what}: not a Python expression: {text!r} ({exc.msg})") from exc
+    except (SyntaxError, RecursionError, MemoryError) as exc:
+        why = getattr(exc, "msg", None) or "nested too deeply"
+        raise ValueError(f"{what}: not a Python expression: {quote(text)} ({why})") from exc
 
     def ev(node: ast.expr) -> Any:
         if isinstance(node, ast.Constant):
@@ -203,7 +214,7 @@ def parse_python_expr(text: str, *, what: str = "expression") -> Any:
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub | ast.UAdd):
             val = ev(node.operand)
             if isinstance(val, bool) or not isinstance(val, int | float):
-                raise ValueError(f"{what}: unary sign on a non-number in {text!r}")
+                raise ValueError(f"{what}: unary sign on a non-number in {quote(text)}")
             return -val if isinstance(node.op, ast.USub) else val
         if isinstance(node, ast.List):
             return [ev(e) for e in node.elts]
@@ -211,27 +222,41 @@ def parse_python_expr(text: str, *, what: str = "expression") -> Any:
             return tuple(ev(e) for e in node.elts)
         if isinstance(node, ast.Dict):
             if any(k is None for k in node.keys):
-                raise ValueError(f"{what}: '**' unpacking is not allowed in {text!r}")
-            return {ev(k): ev(v) for k, v in zip(node.keys, node.values, strict=True)}  # type: ignore[arg-type]
+                raise ValueError(f"{what}: '**' unpacking is not allowed in {quote(text)}")
+            out = {}
+            for k, v in zip(node.keys, node.values, strict=True):
+                key = ev(k)  # type: ignore[arg-type]
+                if not isinstance(key, str | int | float | bool | None):
+                    raise ValueError(
+                        f"{what}: dict key {quote(key)} is not a literal in {quote(text)}"
+                    )
+                out[key] = ev(v)
+            return out
         if isinstance(node, ast.Call):
             if _dotted(node.func) != "dict" or node.args:
                 raise ValueError(
                     f"{what}: only dict(key=value, ...) calls are allowed, got "
-                    f"{ast.unparse(node)!r} in {text!r}"
+                    f"{quote(ast.unparse(node))} in {quote(text)}"
                 )
             if any(kw.arg is None for kw in node.keywords):
-                raise ValueError(f"{what}: '**' unpacking is not allowed in {text!r}")
+                raise ValueError(f"{what}: '**' unpacking is not allowed in {quote(text)}")
             return {kw.arg: ev(kw.value) for kw in node.keywords}
         name = _dotted(node)
         if name is not None:
             if name in names:
                 return names[name]
             raise ValueError(
-                f"{what}: name {name!r} is not allowed in {text!r}; allowed names: {sorted(names)}"
+                f"{what}: name {quote(name)} is not allowed in {quote(text)}; "
+                f"allowed names: {sorted(names)}"
             )
-        raise ValueError(f"{what}: {type(node).__name__} is not allowed: {ast.unparse(node)!r}")
+        raise ValueError(
+            f"{what}: {type(node).__name__} is not allowed: {quote(ast.unparse(node))}"
+        )
 
-    return ev(tree.body)
+    try:
+        return ev(tree.body)
+    except RecursionError as exc:
+        raise ValueError(f"{what}: nested too deeply: {quote(text)}") from exc
 
 
 # --------------------------------------------------------------------------- config
@@ -267,7 +292,7 @@ class TrainConfig:
 def allowed_keys(algo: str) -> frozenset[str]:
     """Keys a config block may hold for ``algo``: rl_zoo3's keys + the algorithm's kwargs."""
     if algo not in ALGOS:
-        raise ValueError(f"unknown algo {algo!r}; choose one of {sorted(ALGOS)}")
+        raise ValueError(f"unknown algo {quote(algo)}; choose one of {sorted(ALGOS)}")
     params = set(inspect.signature(ALGOS[algo].__init__).parameters) - _NOT_FROM_CONFIG
     return frozenset(params | ZOO_KEYS)
 
@@ -281,9 +306,9 @@ def _as_int(name: str, value: Any, *, minimum: int = 1) -> int:
     try:
         num = float(value)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a number, got {value!r}") from exc
+        raise ValueError(f"{name} must be a number, got {quote(value)}") from exc
     if not math.isfinite(num) or num != int(num) or num < minimum or isinstance(value, bool):
-        raise ValueError(f"{name} must be an integer ≥ {minimum}, got {value!r}")
+        raise ValueError(f"{name} must be an integer ≥ {minimum}, got {quote(value)}")
     return int(num)
 
 
@@ -292,7 +317,7 @@ def _schedule(key: str, value: Any) -> Any:
     if isinstance(value, str):
         m = re.fullmatch(r"lin_([-+0-9.eE]+)", value.strip())
         if not m:
-            raise ValueError(f"{key}: expected a number or 'lin_<value>', got {value!r}")
+            raise ValueError(f"{key}: expected a number or 'lin_<value>', got {quote(value)}")
         initial = float(m.group(1))
 
         def linear(progress_remaining: float) -> float:
@@ -309,7 +334,7 @@ def _parse_normalize(value: Any) -> tuple[bool, dict[str, Any]]:
     if isinstance(value, str):
         value = parse_python_expr(value, what="normalize")
     if not isinstance(value, dict):
-        raise ValueError(f"normalize must be true/false or a dict (string), got {value!r}")
+        raise ValueError(f"normalize must be true/false or a dict (string), got {quote(value)}")
     allowed = set(inspect.signature(VecNormalize.__init__).parameters) - {"self", "venv"}
     unknown = sorted(set(value) - allowed)
     if unknown:
@@ -333,14 +358,18 @@ def _parse_callbacks(value: Any) -> list[tuple[str, dict[str, Any]]]:
             if kwargs is None:
                 kwargs = {}
             if not isinstance(name, str) or not isinstance(kwargs, dict):
-                raise ValueError(f"callback: expected {{class.path: {{kwargs}}}}, got {item!r}")
+                raise ValueError(
+                    f"callback: expected {{class.path: {{kwargs}}}}, got {quote(item)}"
+                )
             out.append((name, dict(kwargs)))
         else:
-            raise ValueError(f"callback: expected a class path or {{path: kwargs}}, got {item!r}")
+            raise ValueError(
+                f"callback: expected a class path or {{path: kwargs}}, got {quote(item)}"
+            )
     for name, _ in out:
         if not name.startswith(_CALLBACK_MODULES):
             raise ValueError(
-                f"callback {name!r}: only classes from {list(_CALLBACK_MODULES)} are allowed"
+                f"callback {quote(name)}: only classes from {list(_CALLBACK_MODULES)} are allowed"
             )
     return out
 
@@ -348,11 +377,11 @@ def _parse_callbacks(value: Any) -> list[tuple[str, dict[str, Any]]]:
 def build_callback(name: str, kwargs: dict[str, Any]) -> BaseCallback:
     """Import ``module.Class`` (whitelisted prefixes only) and instantiate it."""
     if not name.startswith(_CALLBACK_MODULES):
-        raise ValueError(f"callback {name!r}: only classes from {list(_CALLBACK_MODULES)}")
+        raise ValueError(f"callback {quote(name)}: only classes from {list(_CALLBACK_MODULES)}")
     module_name, _, cls_name = name.rpartition(".")
     cls = getattr(importlib.import_module(module_name), cls_name, None)
     if not (isinstance(cls, type) and issubclass(cls, BaseCallback)):
-        raise ValueError(f"callback {name!r} is not a stable_baselines3 BaseCallback subclass")
+        raise ValueError(f"callback {quote(name)} is not a stable_baselines3 BaseCallback subclass")
     return cls(**kwargs)
 
 
@@ -362,34 +391,34 @@ def parse_block(
     """Validate one env-id block of a config and parse it into a :class:`TrainConfig`."""
     where = f"{source or '<config>'} [{env_id}] for {algo}"
     if not isinstance(block, dict):
-        raise ValueError(f"{where}: expected a mapping of hyperparameters, got {block!r}")
+        raise ValueError(f"{where}: expected a mapping of hyperparameters, got {quote(block)}")
     allowed = allowed_keys(algo)
     for key in block:
         if key in UNSUPPORTED_ZOO_KEYS:
-            raise ValueError(f"{where}: rl_zoo3 key {key!r} is not supported by swcf train")
+            raise ValueError(f"{where}: rl_zoo3 key {quote(key)} is not supported by swcf train")
         if key not in allowed:
-            raise ValueError(f"{where}: unknown key {key!r}; allowed keys: {sorted(allowed)}")
+            raise ValueError(f"{where}: unknown key {quote(key)}; allowed keys: {sorted(allowed)}")
     for req in ("n_timesteps", "policy"):
         if req not in block:
-            raise ValueError(f"{where}: missing required key {req!r}")
+            raise ValueError(f"{where}: missing required key {quote(req)}")
     raw = copy.deepcopy(block)
     hp = copy.deepcopy(block)
     n_timesteps = _as_int("n_timesteps", hp.pop("n_timesteps"))
     policy = hp.pop("policy")
     aliases = ALGOS[algo].policy_aliases
     if not isinstance(policy, str) or policy not in aliases:
-        raise ValueError(f"{where}: policy must be one of {sorted(aliases)}, got {policy!r}")
+        raise ValueError(f"{where}: policy must be one of {sorted(aliases)}, got {quote(policy)}")
     n_envs = _as_int("n_envs", hp.pop("n_envs", 1))
     normalize, normalize_kwargs = _parse_normalize(hp.pop("normalize", False))
     pk = hp.pop("policy_kwargs", {})
     policy_kwargs = parse_python_expr(pk, what="policy_kwargs") if isinstance(pk, str) else pk
     if not isinstance(policy_kwargs, dict):
-        raise ValueError(f"{where}: policy_kwargs must be a dict, got {policy_kwargs!r}")
+        raise ValueError(f"{where}: policy_kwargs must be a dict, got {quote(policy_kwargs)}")
     _check_policy_kwargs(policy_kwargs, aliases[policy], where)
     _check_value_types(hp, algo, where)
     env_kwargs = hp.pop("env_kwargs", None) or {}
     if not isinstance(env_kwargs, dict):
-        raise ValueError(f"{where}: env_kwargs must be a mapping, got {env_kwargs!r}")
+        raise ValueError(f"{where}: env_kwargs must be a mapping, got {quote(env_kwargs)}")
     callbacks = _parse_callbacks(hp.pop("callback", None))
     noise_type, noise_std = hp.pop("noise_type", None), hp.pop("noise_std", None)
     action_noise = None
@@ -397,7 +426,7 @@ def parse_block(
         if noise_type not in ("normal", "ornstein-uhlenbeck"):
             raise ValueError(f"{where}: noise_type must be 'normal' or 'ornstein-uhlenbeck'")
         if not isinstance(noise_std, int | float) or noise_std < 0:
-            raise ValueError(f"{where}: noise_std must be a number ≥ 0, got {noise_std!r}")
+            raise ValueError(f"{where}: noise_std must be a number ≥ 0, got {quote(noise_std)}")
         action_noise = (str(noise_type), float(noise_std))
     for key in _SCHEDULE_KEYS:
         if key in hp:
@@ -431,7 +460,7 @@ def _check_policy_kwargs(policy_kwargs: dict[str, Any], policy_cls: type, where:
     unknown = sorted(str(k) for k in policy_kwargs if k not in allowed)
     if unknown:
         raise ValueError(
-            f"{where}: unknown policy_kwargs keys {unknown} for {policy_cls.__name__}; "
+            f"{where}: unknown policy_kwargs keys {quote(unknown)} for {policy_cls.__name__}; "
             f"allowed: {sorted(allowed)}"
         )
 
@@ -446,34 +475,39 @@ def _check_value_types(hp: dict[str, Any], algo: str, where: str) -> None:
         default = params[key].default
         if isinstance(default, bool):
             if not isinstance(value, bool):
-                raise ValueError(f"{where}: {key} must be true or false, got {value!r}")
+                raise ValueError(f"{where}: {key} must be true or false, got {quote(value)}")
         elif isinstance(default, int | float) and (
             isinstance(value, bool) or not isinstance(value, int | float)
         ):
             raise ValueError(
-                f"{where}: {key} must be a number, got {value!r} ({type(value).__name__})"
+                f"{where}: {key} must be a number, got {quote(value)} ({type(value).__name__})"
             )
 
 
 def load_config(path: str | Path | None, algo: str, env_id: str = "SWCF-v0") -> TrainConfig:
     """Read ``path`` (default: the shipped ``<algo>.yaml``) and parse its ``env_id`` block.
 
-    :raises FileNotFoundError: the file does not exist.
+    ``path`` is a file, or the name of a shipped config (``residual_ppo``,
+    ``residual_ppo.yaml``, ``agents/configs/residual_ppo.yaml``:
+    :func:`agents.cmd_config.find_config`); it is read bounded
+    (:func:`agents.run_folder.read_yaml`).
+
+    :raises FileNotFoundError: neither a file nor a shipped name (the shipped ones listed).
     :raises ValueError: bad YAML, the env id is missing, or a key/value is invalid.
     """
     if algo not in ALGOS:
-        raise ValueError(f"unknown algo {algo!r}; choose one of {sorted(ALGOS)}")
-    p = Path(path) if path is not None else default_config_path(algo)
-    if not p.is_file():
-        raise FileNotFoundError(f"config file not found: {p}")
-    try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{p}: invalid YAML: {exc}") from exc
+        raise ValueError(f"unknown algo {quote(algo)}; choose one of {sorted(ALGOS)}")
+    from agents.cmd_config import find_config
+
+    p = find_config(path) if path is not None else default_config_path(algo)
+    data = read_yaml(p)
     if not isinstance(data, dict):
         raise ValueError(f"{p}: expected a mapping of env id → hyperparameters")
     if env_id not in data:
-        raise ValueError(f"{p}: no hyperparameters for env id {env_id!r}; it has {sorted(data)}")
+        raise ValueError(
+            f"{p}: no hyperparameters for env id {quote(env_id)}; "
+            f"it has {quote(sorted(map(str, data)))}"
+        )
     return parse_block(data[env_id], algo, env_id, source=str(p))
 
 
@@ -506,14 +540,14 @@ def make_env(
     ``env_kwargs`` go to ``gym.make`` (so ``max_episode_steps`` works too).
     """
     if vec_env not in VEC_ENVS:
-        raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {vec_env!r}")
+        raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {quote(vec_env)}")
     if vec_env == "swcf" and n_envs > 1:
         from swcf_env import ENV_IDS
 
         if env_id not in ENV_IDS:
             raise ValueError(
                 f"vec_env 'swcf' runs the bare SWCF envs {sorted(ENV_IDS)} only, not "
-                f"{env_id!r}; use vec_env 'subproc'"
+                f"{quote(env_id)}; use vec_env 'subproc'"
             )
         from agents.vec_env import make_swcf_vec_env
 
@@ -557,64 +591,6 @@ def _worker_gym_make(env_id: str, **kwargs: Any) -> gym.Env:
     return gym_make(env_id, **kwargs)
 
 
-def checkpoint_vecnormalize_path(model_path: str | Path) -> Path:
-    """The VecNormalize file that belongs to a model or checkpoint zip.
-
-    ``DIR/model.zip`` → ``DIR/vecnormalize.npz``; ``DIR/best_model.zip`` →
-    ``DIR/best_vecnormalize.npz``;
-    ``.../rl_model_2048_steps.zip`` → ``.../rl_model_vecnormalize_2048_steps.npz``.
-    """
-    p = Path(model_path)
-    m = re.fullmatch(rf"{CHECKPOINT_PREFIX}_(\d+)_steps\.zip", p.name)
-    if m:
-        return p.with_name(f"{CHECKPOINT_PREFIX}_vecnormalize_{m.group(1)}_steps.npz")
-    if p.name == "best_model.zip":
-        return p.with_name("best_vecnormalize.npz")
-    return p.with_name(VECNORM_FILE)
-
-
-def _replay_buffer_path(model_path: Path) -> Path:
-    m = re.fullmatch(rf"{CHECKPOINT_PREFIX}_(\d+)_steps\.zip", model_path.name)
-    if m:
-        return model_path.with_name(f"{CHECKPOINT_PREFIX}_replay_buffer_{m.group(1)}_steps.pkl")
-    return model_path.with_name("replay_buffer.pkl")
-
-
-def resolve_checkpoint(path: str | Path) -> Path:
-    """A run folder → its ``model.zip``; a ``.zip`` → itself (must exist)."""
-    p = Path(path)
-    if p.is_dir():
-        p = p / MODEL_FILE
-    if not p.is_file():
-        raise FileNotFoundError(f"checkpoint not found: {p}")
-    return p
-
-
-def check_checkpoint(path: Path) -> None:
-    """Raise ``ValueError`` naming ``path`` unless it is a complete SB3 model zip.
-
-    Reads the whole archive (CRC of every member) and needs SB3's ``data`` member, so a
-    truncated or corrupted checkpoint (e.g. a save killed half-way) is reported before
-    any env is built, with the checkpoints beside it to pick instead.
-    """
-
-    def fail(why: str) -> ValueError:
-        others = sorted(q.name for q in path.parent.glob("*.zip") if q != path)
-        hint = f"; other checkpoints in {path.parent}: {others}" if others else ""
-        return ValueError(f"checkpoint {path} is corrupted or truncated ({why}){hint}")
-
-    try:
-        with zipfile.ZipFile(path) as zf:
-            bad = zf.testzip()
-            names = zf.namelist()
-    except (zipfile.BadZipFile, zlib.error, OSError, EOFError, ValueError) as exc:
-        raise fail(f"not a readable zip archive: {type(exc).__name__}: {exc}") from exc
-    if bad is not None:
-        raise fail(f"member {bad!r} fails its CRC check")
-    if "data" not in names:
-        raise fail(f"no 'data' member, so not a stable-baselines3 model; members {names}")
-
-
 def save_run(model: BaseAlgorithm, out_dir: Path, *, replay_buffer: bool = False) -> None:
     """Write ``model.zip`` and (if any) ``vecnormalize.npz`` into ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -635,7 +611,7 @@ def save_checkpoint(model: BaseAlgorithm, ckpt_dir: Path, *, replay_buffer: bool
     if vn is not None:
         save_vecnormalize(vn, checkpoint_vecnormalize_path(path))
     if replay_buffer and isinstance(model, OffPolicyAlgorithm):
-        model.save_replay_buffer(_replay_buffer_path(path))
+        model.save_replay_buffer(replay_buffer_path(path))
     return path
 
 
@@ -694,7 +670,7 @@ def _prefill_eval_history(
         cb.evaluations_successes = [list(map(bool, r)) for r in hist["successes"][keep]]
 
 
-def _versions() -> dict[str, str]:
+def _versions() -> dict[str, str | None]:
     import stable_baselines3
     import torch
 
@@ -711,6 +687,13 @@ def _versions() -> dict[str, str]:
         out["swcf_env"] = swcf_version
     except ImportError:  # pragma: no cover - swcf_env is a hard dependency
         pass
+    from importlib.metadata import PackageNotFoundError, version
+
+    for dist in ("mujoco", "numba"):  # the physics and its compiled hydraulic substep
+        try:
+            out[dist] = version(dist)
+        except PackageNotFoundError:
+            out[dist] = None
     return out
 
 
@@ -792,9 +775,8 @@ def train(
                 f"callbacks {calls_envs} change the sub-envs, which vec_env 'swcf' cannot "
                 "do; use vec_env 'subproc'"
             )
-    resume_path = resolve_checkpoint(resume) if resume is not None else None
-    if resume_path is not None:
-        check_checkpoint(resume_path)
+    run = open_checkpoint(resume, algo=config.algo, trust=trust) if resume is not None else None
+    resume_path = run.model_path if run is not None else None
     # VecCheckNan: a non-finite action (or observation) raises here, in this process,
     # before it can kill a SubprocVecEnv worker.
     is_ars = config.algo == "ars"
@@ -804,8 +786,8 @@ def train(
         ),
         raise_exception=True,
     )
-    if resume_path is not None:
-        vn_path = find_vecnormalize(checkpoint_vecnormalize_path(resume_path))
+    if run is not None and resume_path is not None:
+        vn_path = run.vecnormalize_path
         if vn_path is not None:
             try:
                 env = load_vecnormalize(vn_path, env, trust=trust)
@@ -854,9 +836,11 @@ def train(
                 f"checkpoint {resume_path} could not be loaded as a {config.algo} model: "
                 f"{type(exc).__name__}: {exc}"
             ) from exc
-        rb = _replay_buffer_path(resume_path)
+        rb = replay_buffer_path(resume_path)
         if isinstance(model, OffPolicyAlgorithm) and rb.is_file():
             if trust:
+                if run.manifest:  # a file read from a folder with a manifest is listed
+                    verify_manifest(run.root, (rb.relative_to(run.root).as_posix(),))
                 model.load_replay_buffer(rb)
             else:
                 log(f"replay buffer {rb} not loaded: it is a pickle (--trust loads it)")
@@ -925,6 +909,9 @@ def train(
         callbacks.append(eval_cb)
     callbacks.extend(extra_callbacks)
 
+    if (out / MANIFEST_FILE).is_file():
+        (out / MANIFEST_FILE).unlink()  # the files it lists are about to change
+        log(f"removed {out / MANIFEST_FILE}: this run rewrites the files it lists")
     _write_config(out, config, seed=seed, command=command, resume=resume_path, tb=tb)
     if progress_bar is None:
         progress_bar = progress_bar_available()
@@ -1077,20 +1064,6 @@ def _write_config(
         "hyperparams": config.raw,
     }
     (out / CONFIG_FILE).write_text(yaml.safe_dump(meta, sort_keys=False))
-
-
-def read_run_config(run_dir: str | Path) -> dict[str, Any]:
-    """``config.yaml`` of a run folder written by :func:`train`."""
-    p = Path(run_dir) / CONFIG_FILE
-    if not p.is_file():
-        raise FileNotFoundError(f"{p} not found (is {run_dir} a run folder of swcf train?)")
-    try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{p}: invalid YAML: {exc}") from exc
-    if not isinstance(data, dict) or "algo" not in data:
-        raise ValueError(f"{p}: not a swcf train config (no 'algo')")
-    return data
 
 
 def apply_overrides(
