@@ -80,7 +80,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("swcf: interrupted", file=sys.stderr)
         return 130
     except OSError as exc:  # an unwritable --out, a full disk …: a message, not a traceback
-        print(f"swcf {command or ''}: {exc}".replace("  ", " "), file=sys.stderr)
+        flat = " ".join(str(exc).split())
+        print(f"swcf {command or ''}: {flat}".replace("  ", " "), file=sys.stderr)
         return 2
 
 

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
-from agents.cli_types import nonneg_float, positive_int, seed_type
+from agents.cli_types import nonneg_float, positive_int, report_error, seed_type
 from agents.cmd_train import ALGO_NAMES
 
 HEIGHTS_MM = (100.0, 200.0, 300.0, 411.1, 450.0)
@@ -101,8 +100,7 @@ def run(args: argparse.Namespace) -> int:
             plots=not args.no_plots,
             progress=not args.no_progress_bar,
         )
-    except (OSError, ValueError, gym.error.Error) as exc:
-        print(f"swcf benchmark: {exc}", file=sys.stderr)
-        return 2
+    except (OSError, ValueError, TypeError, gym.error.Error) as exc:
+        return report_error("benchmark", exc)
     print((args.out / "benchmark.md").read_text())
     return 0

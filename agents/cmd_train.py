@@ -110,7 +110,10 @@ def run(args: argparse.Namespace) -> int:
             out = out.parent
     if out is None:
         out = Path("runs") / args.algo
-    what = f"--resume {args.resume}" if args.resume is not None else f"--config {args.config}"
+    if args.resume is not None:
+        what = f"resuming {args.resume}"
+    else:
+        what = f"config {args.config or f'{args.algo} (shipped)'}"
     # the first line before torch and stable-baselines3 are imported (seconds)
     print(f"swcf train: {args.algo}, {what} → {out}", flush=True)
 

@@ -606,8 +606,9 @@ def test_json_is_written_whole_on_success_and_not_at_all_on_error(
 # --------------------------------------------------------------------------- --config NAME
 def _documented_config_specs() -> list[str]:
     specs = []
-    for doc in ("README.md", "docs/training.md"):
-        for line in (REPO / doc).read_text(encoding="utf-8").splitlines():
+    docs = [REPO / "README.md", REPO / "docs" / "training.md"]
+    for doc in [*docs, *sorted((REPO / "agents" / "pretrained").glob("*/README.md"))]:
+        for line in doc.read_text(encoding="utf-8").splitlines():
             words = line.split()
             if "swcf" in words and "train" in words and "--config" in words:
                 specs.append(words[words.index("--config") + 1])
@@ -617,12 +618,13 @@ def _documented_config_specs() -> list[str]:
 def test_the_documented_config_arguments_work_from_any_folder(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Every ``swcf train --config X`` of README.md and docs/training.md names a shipped
-    config, found from an empty working directory (as after a wheel install)."""
+    """Every ``swcf train --config X`` of README.md, docs/training.md and the shipped
+    agents' READMEs names a shipped config, found from an empty working directory (as
+    after a wheel install)."""
     from agents.cmd_config import find_config, shipped_configs
 
     specs = _documented_config_specs()
-    assert len(specs) >= 5
+    assert len(specs) >= 10
     monkeypatch.chdir(tmp_path)
     shipped = set(shipped_configs().values())
     for spec in specs:
