@@ -134,8 +134,12 @@ def evaluate_from_args(args: argparse.Namespace) -> dict[str, Any]:
         name = args.policy
     from tqdm import tqdm
 
-    with tqdm(
-        total=args.episodes, unit="episode", desc="evaluating", disable=args.no_progress_bar
+    with tqdm(  # shown after 2 s: an error building the env stays the only line
+        total=args.episodes,
+        unit="episode",
+        desc="evaluating",
+        disable=args.no_progress_bar,
+        delay=2.0,
     ) as bar:
 
         def progress(rec: dict[str, Any]) -> None:

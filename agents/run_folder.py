@@ -97,6 +97,8 @@ _REBUILT_HERE = frozenset({"weights"})
 vector, from the loaded policy)."""
 _SCHEDULES = {"delta_std_schedule": "delta_std"}
 """Serialized schedules → the constructor argument they are built from (ARS)."""
+_ALWAYS_REPLACED = ("policy_class", "observation_space", "action_space", "policy_kwargs")
+"""Model entries :func:`load_sb3_model` always builds itself (serialized or not)."""
 _FILE_KEYWORDS = frozenset({"xml_file"})
 """``gym.make`` keywords of Gymnasium's own envs that name a file to read."""
 
@@ -568,6 +570,8 @@ def load_sb3_model(
     if isinstance(data.get("env"), str):
         check_env_id(data["env"], source=f"{path} ('env' of its data)")
     keys = [k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v]
+    # the entries rebuilt here are replaced even when the file stores them as plain JSON
+    keys += [k for k in _ALWAYS_REPLACED if k in data and k not in keys]
     defaults = {
         n: p.default
         for n, p in inspect.signature(algo_cls.__init__).parameters.items()

@@ -367,6 +367,8 @@ def _parse_callbacks(value: Any) -> list[tuple[str, dict[str, Any]]]:
                 f"callback: expected a class path or {{path: kwargs}}, got {quote(item)}"
             )
     for name, _ in out:
+        if not re.fullmatch(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)+", name):
+            raise ValueError(f"callback {quote(name)}: expected a dotted class path")
         if not name.startswith(_CALLBACK_MODULES):
             raise ValueError(
                 f"callback {quote(name)}: only classes from {list(_CALLBACK_MODULES)} are allowed"

@@ -503,6 +503,12 @@ MALFORMED: list[tuple[str, Callable[[Path], None] | None, list[str], str]] = [
     ("policy_kwargs a list", _hyper(policy_kwargs=[8]), [], "policy_kwargs must be a dict"),
     ("normalize a list", _hyper(normalize=[1]), [], "normalize must be true/false or a dict"),
     ("unknown algo", _config(algo="dqn"), [], "unknown algo 'dqn'"),
+    (
+        "callback not a class path",
+        _hyper(callback="agents..x"),
+        [],
+        "callback 'agents..x': expected a dotted class path",
+    ),
     ("config.yaml a list", lambda r: (r / "config.yaml").write_text("[1]\n"), [], "no 'algo'"),
     ("config.yaml alias bomb", _bomb_in_config, [], "expands to"),
     ("env id names a module", _config(env_id="this:X-v0"), [], "'this:X-v0'"),
@@ -531,6 +537,22 @@ def test_a_malformed_run_folder_is_one_line_and_exit_2(
         damage(run)
     rc, err = _cli(_evaluate(run, *extra), capsys)
     _assert_one_line_exit_2(rc, err, needle)
+
+
+def test_a_failure_before_the_first_episode_shows_no_progress_bar(
+    run: Path, capsys: pytest.CaptureFixture
+) -> None:
+    rc, err = _cli(["evaluate", "--model", str(run), "--env-id", "Ant-v5"], capsys)
+    _assert_one_line_exit_2(rc, err, "takes observations of shape (3,); Ant-v5 has (105,)")
+
+
+def test_model_entries_stored_as_plain_json_are_replaced_too(run: Path) -> None:
+    """A crafted ``data`` may store the policy class or spaces as plain JSON (no
+    ``:serialized:``): they are still built from the config and the env."""
+    _edit_data(run, lambda d: d.update(policy_class="builtins.eval", observation_space=[1]))
+    loaded = load_model(run)
+    assert loaded.model.observation_space.shape == (3,)
+    assert type(loaded.model.policy).__name__ == "ActorCriticPolicy"
 
 
 def test_a_reference_policy_on_a_foreign_env_is_one_line(capsys: pytest.CaptureFixture) -> None:
