@@ -554,8 +554,6 @@ def make_env(
         from agents.vec_env import make_swcf_vec_env
 
         return make_swcf_vec_env(env_id, n_envs, seed, env_kwargs)
-    if n_envs > 1:
-        preload_worker_imports()
     return make_vec_env(
         functools.partial(_worker_gym_make if n_envs > 1 else gym_make, env_id),
         n_envs=n_envs,
@@ -563,13 +561,6 @@ def make_env(
         env_kwargs=dict(env_kwargs or {}),
         vec_env_cls=SubprocVecEnv if n_envs > 1 else DummyVecEnv,
     )
-
-
-def preload_worker_imports() -> None:
-    """Import this module once in multiprocessing's fork server, which then forks each
-    ``SubprocVecEnv``/``AsyncEval`` worker with it loaded: every worker otherwise imports
-    torch and stable-baselines3 itself (measured on 2 cores: 2 workers 15.7 s → 8.0 s)."""
-    multiprocessing.set_forkserver_preload([__name__])
 
 
 def _import_env_package(env_id: str) -> None:
@@ -984,7 +975,6 @@ def _ars_workers(config: TrainConfig, seed: int, model: BaseAlgorithm) -> Any:
     ``n_eval_episodes`` episodes per candidate (``AsyncEval`` defaults to one)."""
     from sb3_contrib.common.vec_env import AsyncEval
 
-    preload_worker_imports()
     normalize = dict(config.normalize_kwargs) if config.normalize else None
     fns = [
         functools.partial(
