@@ -755,7 +755,7 @@ def train(
     :param progress_bar: ``None``: on when tqdm and rich are installed.
     :param extra_callbacks: appended after the config's callbacks (tests use it).
     :param trust: on ``resume``, also load pickles (legacy ``.pkl`` statistics, the
-        replay buffer, model entries :func:`agents.safe_load.load_sb3_model` cannot
+        replay buffer, model entries :func:`agents.run_folder.load_sb3_model` cannot
         rebuild); only for run folders you trust.
     :param vec_env: ``"subproc"`` or ``"swcf"`` for ``n_envs > 1`` (:func:`make_env`).
     :returns: the model and where it was saved; ``interrupted`` after Ctrl-C,

@@ -1,4 +1,4 @@
-"""Loading run folders unpickles nothing (agents/safe_load.py, README "Security").
+"""Loading run folders unpickles nothing (agents/run_folder.py, README "Security").
 
 A crafted payload — a pickle whose unpickling creates a file — is planted in the places
 SB3 would unpickle: a ``:serialized:`` entry of ``model.zip`` and ``vecnormalize.pkl``.
