@@ -308,6 +308,16 @@ def verify_manifest(run_dir: Path, required: tuple[str, ...] = ()) -> list[str]:
     entries = read_manifest(run_dir)
     if entries is None:
         return []
+    check_digests(run_dir, entries)
+    require_listed(run_dir, entries, required)
+    return list(entries)
+
+
+def check_digests(run_dir: Path, entries: Mapping[str, str]) -> None:
+    """Each listed file is a regular file inside ``run_dir`` with the listed SHA-256.
+
+    :raises ValueError: naming the file.
+    """
     manifest = Path(run_dir) / MANIFEST_FILE
     for name, digest in entries.items():
         try:
@@ -317,13 +327,19 @@ def verify_manifest(run_dir: Path, required: tuple[str, ...] = ()) -> list[str]:
             raise ValueError(f"{missing} is listed in {manifest} but missing") from None
         if sha256_file(path) != digest:
             raise ValueError(f"{path}: SHA-256 differs from {manifest}: the file was modified")
+
+
+def require_listed(run_dir: Path, entries: Mapping[str, str], required: tuple[str, ...]) -> None:
+    """Every name of ``required`` (files a loader reads) is listed in the manifest.
+
+    :raises ValueError: naming those that are not.
+    """
     unlisted = [r for r in required if r not in entries]
     if unlisted:
         raise ValueError(
-            f"{manifest} does not list {unlisted}, which the loader reads: every file read "
-            "from a folder with a manifest must be listed"
+            f"{Path(run_dir) / MANIFEST_FILE} does not list {unlisted}, which the loader "
+            "reads: every file read from a folder with a manifest must be listed"
         )
-    return list(entries)
 
 
 # --------------------------------------------------------------------------- env ids
@@ -708,8 +724,9 @@ def open_run_folder(
     if pretrained and entries is None:
         raise ValueError(f"{root}: the shipped agent has no {MANIFEST_FILE} manifest")
     has_config = (root / CONFIG_FILE).exists() or (root / CONFIG_FILE).is_symlink()
-    # every listed file checked, and config.yaml listed, before config.yaml is read
-    manifest = verify_manifest(root, (CONFIG_FILE,) if has_config else ())
+    if entries is not None:  # every listed file checked, config.yaml listed, before it is read
+        check_digests(root, entries)
+        require_listed(root, entries, (CONFIG_FILE,) if has_config else ())
     source = str(root / CONFIG_FILE)
     if has_config:
         cfg = read_run_config(root)
@@ -749,7 +766,7 @@ def open_run_folder(
             read.append(CONFIG_FILE)
         if vn_path is not None:
             read.append(_relative_name(root, vn_path))
-        verify_manifest(root, tuple(read))
+        require_listed(root, entries, tuple(read))
     return RunFolder(
         root=root,
         algo=name,
@@ -759,7 +776,7 @@ def open_run_folder(
         config=cfg,
         env_kwargs=env_kwargs,
         normalized=bool(block.normalize),
-        manifest=manifest,
+        manifest=list(entries or {}),
         block=block,
     )
 

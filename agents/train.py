@@ -88,6 +88,7 @@ from agents.run_folder import (
     checkpoint_vecnormalize_path,
     load_sb3_model,
     load_vecnormalize,
+    model_file_in,
     open_checkpoint,
     quote,
     read_run_config,  # noqa: F401 - re-exported (old home)
@@ -842,7 +843,7 @@ def train(
         if isinstance(model, OffPolicyAlgorithm) and rb.is_file():
             if trust:
                 if run.manifest:  # a file read from a folder with a manifest is listed
-                    verify_manifest(run.root, (rb.relative_to(run.root).as_posix(),))
+                    verify_manifest(run.root, (model_file_in(run.root, rb),))
                 model.load_replay_buffer(rb)
             else:
                 log(f"replay buffer {rb} not loaded: it is a pickle (--trust loads it)")
