@@ -623,6 +623,9 @@ def test_json_is_written_whole_on_success_and_not_at_all_on_error(
     result = json.loads(out.read_text())
     assert result["policy"] == "pid" and len(result["episodes"]) == 1
     assert [p.name for p in out.parent.iterdir()] == ["r.json"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask  # as a plain open() makes it
 
 
 # --------------------------------------------------------------------------- --config NAME
