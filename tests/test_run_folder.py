@@ -794,3 +794,27 @@ def test_the_shipped_ars_agent_resumes(tmp_path: Path, capsys: pytest.CaptureFix
     assert meta["env_id"] == "SWCF-Residual-v0" and meta["resumed_from"].endswith("model.zip")
     shipped = load_model("pretrained:ars").model.num_timesteps
     assert load_model(out).model.num_timesteps > shipped
+
+
+def test_a_trusted_replay_buffer_must_be_listed_too(tmp_path: Path) -> None:
+    """``--trust`` loads a SAC checkpoint's replay buffer (a pickle); from a folder with a
+    manifest only when the manifest lists it."""
+    block = {
+        "n_timesteps": 64,
+        "policy": "MlpPolicy",
+        "learning_starts": 32,
+        "batch_size": 16,
+        "buffer_size": 500,
+        "policy_kwargs": "dict(net_arch=[8])",
+    }
+    cfg = parse_block(block, "sac", "Pendulum-v1")
+    quiet = {"eval_freq": 0, "progress_bar": False, "verbose": 0, "log": lambda _: None}
+    run = tmp_path / "sac"
+    train(cfg, run, save_freq=64, save_replay_buffer=True, **quiet)
+    ckpt = "checkpoints/rl_model_64_steps.zip"
+    _write_manifest(run, ["config.yaml", ckpt])
+    with pytest.raises(ValueError, match=r"does not list \['checkpoints/rl_model_replay_buffer"):
+        train(cfg, tmp_path / "more", resume=run / ckpt, save_freq=0, trust=True, **quiet)
+    _write_manifest(run, ["config.yaml", ckpt, "checkpoints/rl_model_replay_buffer_64_steps.pkl"])
+    res = train(cfg, tmp_path / "more", resume=run / ckpt, save_freq=0, trust=True, **quiet)
+    assert res.model.replay_buffer.size() > 64
