@@ -65,7 +65,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--physics-timestep-ms",
-        type=float,
+        type=physics_timestep_ms,
         default=None,
         metavar="MS",
         help="MuJoCo timestep, ms (default: the model's, else the env's 1 ms; 0.1–2)",
@@ -81,8 +81,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress-bar", action="store_true", help="no per-episode bar")
 
 
+def physics_timestep_ms(text: str) -> float:
+    """An ``argparse`` type: a MuJoCo timestep in ms that the env's keyword table accepts
+    (range, and a divisor of the control period), checked before any work starts."""
+    try:
+        value = float(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected a number of ms, got {text!r}") from exc
+    from swcf_env.config import make_config
+
+    try:
+        make_config({"physics_timestep": value / 1000.0})
+    except (TypeError, ValueError) as exc:
+        raise argparse.ArgumentTypeError(f"{text} ms: {exc}") from exc
+    return value
+
+
 def evaluate_from_args(args: argparse.Namespace) -> dict[str, Any]:
     """Build the policy and env kwargs from the options and run the evaluation."""
+    if args.model is not None:  # a missing folder is told before SB3 and torch load
+        from agents.run_folder import existing_run_dir
+
+        existing_run_dir(args.model)
     from agents.evaluate import (
         MODEL_FILE,
         evaluate_policy_episodes,
@@ -163,12 +183,12 @@ def run(args: argparse.Namespace) -> int:
     (one line on stderr)."""
     import gymnasium as gym
 
-    from agents.evaluate import format_table, to_jsonable
-
     try:
         if args.json is not None:  # before the evaluation, not after it
             check_writable(args.json, "--json")
         result = evaluate_from_args(args)
+        from agents.evaluate import format_table, to_jsonable
+
         text = json.dumps(to_jsonable(result), indent=2, allow_nan=False)
     except (OSError, ValueError, TypeError, RuntimeError, gym.error.Error) as exc:
         return report_error("evaluate", exc)

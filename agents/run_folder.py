@@ -258,6 +258,18 @@ def resolve_run_dir(spec: str | Path) -> Path:
     return Path(spec)
 
 
+def existing_run_dir(spec: str | Path) -> Path:
+    """:func:`resolve_run_dir`, which must be a folder: the first check of every load, cheap
+    enough for a command line to make before it imports the learners.
+
+    :raises FileNotFoundError: no such folder.
+    """
+    root = resolve_run_dir(spec)
+    if not root.is_dir():
+        raise FileNotFoundError(f"run folder not found: {root}")
+    return root
+
+
 # --------------------------------------------------------------------------- manifest
 def sha256_file(path: Path) -> str:
     """Hex SHA-256 of a file's bytes."""
@@ -714,11 +726,9 @@ def open_run_folder(
     :raises FileNotFoundError: no folder, no config (and no ``algo``), no model.
     :raises ValueError: any check of the module docstring fails, naming the file.
     """
+    root = existing_run_dir(spec)
     from agents.train import ALGOS, parse_block
 
-    root = resolve_run_dir(spec)
-    if not root.is_dir():
-        raise FileNotFoundError(f"run folder not found: {root}")
     pretrained = str(spec).startswith(PRETRAINED_PREFIX)
     entries = read_manifest(root)
     if pretrained and entries is None:

@@ -7,6 +7,8 @@ folder), an optional set-up of the files it names, and a piece the message must 
 from __future__ import annotations
 
 import shutil
+import subprocess
+import sys
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -247,3 +249,19 @@ def test_cli_name_lists_match_the_modules_they_mirror() -> None:
     assert tuple(ALGOS) == cmd_train.ALGO_NAMES
     assert tuple(sorted(REFERENCE_POLICIES)) == cmd_evaluate.REFERENCE_POLICY_NAMES
     assert cmd_benchmark.HEIGHTS_MM == DEFAULT_HEIGHTS_MM
+
+
+def test_a_missing_run_folder_is_told_before_the_learners_load() -> None:
+    """``swcf evaluate --model /nonexistent``: exit 2 and one line, and neither torch nor
+    Stable-Baselines3 was imported to say so (the check comes first)."""
+    code = (
+        "import sys\n"
+        "from agents.cli import main\n"
+        "rc = main(['evaluate', '--model', '/nonexistent/run'])\n"
+        "print(rc, 'torch' in sys.modules, 'stable_baselines3' in sys.modules)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.stdout.split() == ["2", "False", "False"], proc.stdout + proc.stderr
+    assert proc.stderr.strip().splitlines() == [
+        "swcf evaluate: run folder not found: /nonexistent/run"
+    ]

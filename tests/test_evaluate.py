@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 from pathlib import Path
 
 import gymnasium as gym
@@ -297,6 +298,12 @@ def test_cli_evaluate_physics_timestep_overrides_the_env(tmp_path: Path, capsys)
     assert abs(swings[0] - swings[1]) > 1e-6, swings
     parser = argparse.ArgumentParser()
     cmd_evaluate.add_arguments(parser)
-    bad = parser.parse_args(["--policy", "pid", "--episodes", "1", "--physics-timestep-ms", "5"])
-    assert cmd_evaluate.run(bad) == 2
-    assert "physics_timestep" in capsys.readouterr().err
+    capsys.readouterr()
+    # refused while the options are parsed, before any env is built or a bar started
+    for value, reason in (("5", r"\[0.0001, 0.002\] s"), ("1.5", "does not divide"),
+                          ("x", "expected a number")):  # fmt: skip
+        with pytest.raises(SystemExit) as exc:
+            parser.parse_args(["--policy", "pid", "--physics-timestep-ms", value])
+        assert exc.value.code == 2
+        err = capsys.readouterr().err
+        assert "--physics-timestep-ms" in err and re.search(reason, err), err
