@@ -25,20 +25,12 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
+from tiny_ppo import TINY
 
 from agents.cli import main
 from agents.evaluate import load_model
 from agents.train import load_config, parse_block, train
 
-TINY = {
-    "n_timesteps": 64,
-    "policy": "MlpPolicy",
-    "normalize": "{'norm_obs': True, 'norm_reward': False}",
-    "n_steps": 64,
-    "batch_size": 32,
-    "n_epochs": 1,
-    "policy_kwargs": "dict(net_arch=[8])",
-}
 REPO = Path(__file__).resolve().parents[1]
 
 
