@@ -348,22 +348,26 @@ def test_the_model_file_must_be_inside_the_run_folder(
         load_model(run, model_file="../other/model.zip")
     with pytest.raises(ValueError, match="outside the run folder"):
         load_model(run, model_file=str(other / "model.zip"))
-    rc, err = _cli(_evaluate("pretrained:ars", "--model-file", "../td3/model.zip"), capsys)
+    rc, err = _cli(_evaluate("pretrained:td3", "--model-file", "../sac/model.zip"), capsys)
     _assert_one_line_exit_2(rc, err, "outside the run folder")
     (run / "linked.zip").symlink_to(other / "model.zip")
     with pytest.raises(ValueError, match="outside the run folder"):
         load_model(run, model_file="linked.zip")
 
 
-def test_a_shipped_agent_lists_every_file_the_loader_reads() -> None:
+@pytest.mark.parametrize(
+    "name",
+    # pretrained:ars is an sb3-contrib ARS model (the train extra: CI stage 2)
+    ["sac", "td3", pytest.param("ars", marks=pytest.mark.extras)],
+)
+def test_a_shipped_agent_lists_every_file_the_loader_reads(name: str) -> None:
     """agents/pretrained/*: the manifests list config.yaml, model.zip and (where the run
     normalises) vecnormalize.npz, so ``pretrained:NAME`` loads under the full check."""
     from agents.run_folder import open_run_folder
 
-    for name in ("sac", "td3", "ars"):
-        folder = open_run_folder(f"pretrained:{name}")
-        assert {"config.yaml", "model.zip"} <= set(folder.manifest)
-        assert folder.normalized == ("vecnormalize.npz" in folder.manifest)
+    folder = open_run_folder(f"pretrained:{name}")
+    assert {"config.yaml", "model.zip"} <= set(folder.manifest)
+    assert folder.normalized == ("vecnormalize.npz" in folder.manifest)
 
 
 # --------------------------------------------------------------------------- bounded parsing
