@@ -109,8 +109,10 @@ def run(args: argparse.Namespace) -> int:
     print("\nCrossing timeline (PID)\n" + demo.timeline_table(pid))
     if "pid_411" in traces:
         m = traces["pid_411"].metrics
-        print(f"\n411.1 mm step, PID: success {m['success']}, swing X {m['swing_x_deg']:.2f} deg "
-              f"(paper ≤ 3), swing Z {m['swing_z_deg']:.2f} deg (paper ≤ 2)")  # fmt: skip
+        print(f"\n411.1 mm step, PID, seed {args.seed}: success {m['success']}, swing X "
+              f"{m['swing_x_deg']:.2f} deg (paper ≤ 3), swing Z {m['swing_z_deg']:.2f} deg "
+              "(paper ≤ 2); one episode at the limit step, where the last bits decide a seed: "
+              "the rate over seeds is `swcf benchmark`'s")  # fmt: skip
     paths = demo.write_plots(traces, args.out)
     if render and pid.frames:
         import importlib.util

@@ -180,16 +180,16 @@ def rate_table(pid: dict[str, dict], conv: dict[str, dict], n_seeds: int) -> str
         return f"{scale * ci['mean']:.2f} [{scale * ci['lo']:.2f}, {scale * ci['hi']:.2f}]"
 
     lines = [
-        f"{'metric':32s} {'PID paper':>10s} {'PID ours':>22s} {'conv paper':>11s}"
-        f" {'conv ours':>22s}",
-        "-" * 101,
-        f"{'crossing success (%)':32s} {100.0:>10.2f} {cell(pid['success'], 100):>22s}"
-        f" {100.0:>11.2f} {cell(conv['success'], 100):>22s}",
+        f"{'metric':32s} {'PID paper':>10s} {'PID ours':>26s} {'conv paper':>11s}"
+        f" {'conv ours':>26s}",
+        "-" * 109,
+        f"{'crossing success (%)':32s} {100.0:>10.2f} {cell(pid['success'], 100):>26s}"
+        f" {100.0:>11.2f} {cell(conv['success'], 100):>26s}",
     ]
     for key, label, unit in PAPER_ROWS:
         lines.append(
-            f"{label + ' (' + unit + ')':32s} {p['pid_' + key]:>10.2f} {cell(pid[key]):>22s}"
-            f" {p['conventional_' + key]:>11.2f} {cell(conv[key]):>22s}"
+            f"{label + ' (' + unit + ')':32s} {p['pid_' + key]:>10.2f} {cell(pid[key]):>26s}"
+            f" {p['conventional_' + key]:>11.2f} {cell(conv[key]):>26s}"
         )
     return "\n".join(lines)
 
