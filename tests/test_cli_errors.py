@@ -15,18 +15,14 @@ from pathlib import Path
 
 import pytest
 import yaml
-from tiny_ppo import TINY
+from tiny_ppo import TINY, train_tiny_ppo
 
 from agents.cli import main
-from agents.train import parse_block, train
 
 
 @pytest.fixture(scope="module")
 def ppo_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("ppo_run")
-    cfg = parse_block(TINY, "ppo", "Pendulum-v1")
-    train(cfg, out, eval_freq=0, save_freq=0, progress_bar=False, verbose=0, log=lambda _: None)
-    return out
+    return train_tiny_ppo(tmp_path_factory.mktemp("ppo_run"))
 
 
 def _zip_without_data(run: Path) -> None:

@@ -25,7 +25,7 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
-from tiny_ppo import TINY
+from tiny_ppo import TINY, train_tiny_ppo
 
 from agents.cli import main
 from agents.evaluate import load_model
@@ -36,10 +36,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def ppo_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("ppo_run")
-    cfg = parse_block(TINY, "ppo", "Pendulum-v1")
-    train(cfg, out, eval_freq=0, save_freq=0, progress_bar=False, verbose=0, log=lambda _: None)
-    return out
+    return train_tiny_ppo(tmp_path_factory.mktemp("ppo_run"))
 
 
 @pytest.fixture
