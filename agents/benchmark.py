@@ -391,7 +391,8 @@ def run_benchmark(
 
 
 # --------------------------------------------------------------------------- markdown
-def _cell(ci: Mapping[str, Any], digits: int = 1, percent: bool = False) -> str:
+def format_ci(ci: Mapping[str, Any], digits: int = 1, percent: bool = False) -> str:
+    """``mean [lo, hi]`` of a :func:`bootstrap_ci` result (``percent``: a rate as %)."""
     m, lo, hi = ci["mean"], ci["lo"], ci["hi"]
     if not math.isfinite(m):
         return "—"
@@ -448,7 +449,7 @@ def format_markdown(report: Mapping[str, Any]) -> str:
         cells = []
         for h in heights:
             r = _find(report, p["name"], h)
-            cells.append(_cell(r["ci"]["success"], percent=True) if r else _status_cell(p))
+            cells.append(format_ci(r["ci"]["success"], percent=True) if r else _status_cell(p))
         lines.append(f"| {p['name']} | " + " | ".join(cells) + " |")
     cols = [
         ("success", "success", 0, True),
@@ -474,7 +475,7 @@ def format_markdown(report: Mapping[str, Any]) -> str:
             if r is None:
                 cells = [_status_cell(p)] + ["—"] * (len(cols) - 1)
             else:
-                cells = [_cell(r["ci"][k], d, pct) for k, _, d, pct in cols]
+                cells = [format_ci(r["ci"][k], d, pct) for k, _, d, pct in cols]
             lines.append(f"| {p['name']} | " + " | ".join(cells) + " |")
         if h == REFERENCE_HEIGHT_MM:
             for name, vals in PAPER_ADAMS_300MM.items():

@@ -174,22 +174,21 @@ def rate_table(pid: dict[str, dict], conv: dict[str, dict], n_seeds: int) -> str
     """The paper's metrics as means over ``n_seeds`` seeds with their 95 % BCa intervals
     (:func:`agents.benchmark.reference_cis` of the PID and the open loop), beside the
     paper's values (text table)."""
+    from agents.benchmark import format_ci
+
     p = PAPER_PRINTED
-
-    def cell(ci: dict, scale: float = 1.0) -> str:
-        return f"{scale * ci['mean']:.2f} [{scale * ci['lo']:.2f}, {scale * ci['hi']:.2f}]"
-
     lines = [
         f"{'metric':32s} {'PID paper':>10s} {'PID ours':>26s} {'conv paper':>11s}"
         f" {'conv ours':>26s}",
         "-" * 109,
-        f"{'crossing success (%)':32s} {100.0:>10.2f} {cell(pid['success'], 100):>26s}"
-        f" {100.0:>11.2f} {cell(conv['success'], 100):>26s}",
+        f"{'crossing success':32s} {'100 %':>10s} {format_ci(pid['success'], percent=True):>26s}"
+        f" {'100 %':>11s} {format_ci(conv['success'], percent=True):>26s}",
     ]
     for key, label, unit in PAPER_ROWS:
+        ours_pid, ours_conv = format_ci(pid[key], 2), format_ci(conv[key], 2)
         lines.append(
-            f"{label + ' (' + unit + ')':32s} {p['pid_' + key]:>10.2f} {cell(pid[key]):>26s}"
-            f" {p['conventional_' + key]:>11.2f} {cell(conv[key]):>26s}"
+            f"{label + ' (' + unit + ')':32s} {p['pid_' + key]:>10.2f} {ours_pid:>26s}"
+            f" {p['conventional_' + key]:>11.2f} {ours_conv:>26s}"
         )
     return "\n".join(lines)
 

@@ -28,6 +28,11 @@ from swcf_env.versions import resolved_versions
 PUBLISHED = Path("docs/benchmark/benchmark.json")
 
 
+def _episodes_key(cell: dict[str, Any]) -> str:
+    """A cell's episode records as canonical JSON: equal strings are bitwise-equal episodes."""
+    return json.dumps(cell["episodes"], sort_keys=True)
+
+
 def compare_reports(published: dict[str, Any], rerun: dict[str, Any]) -> list[dict[str, Any]]:
     """One row per published (policy, height) cell: ``status`` ``bitwise`` (every episode's
     record equal), ``differs`` (with both success rates and CoM means) or ``missing``."""
@@ -41,9 +46,7 @@ def compare_reports(published: dict[str, Any], rerun: dict[str, Any]) -> list[di
             row["status"] = "missing"
         else:
             a, b = cell["aggregate"], other["aggregate"]
-            same = json.dumps(cell["episodes"], sort_keys=True) == json.dumps(
-                other["episodes"], sort_keys=True
-            )
+            same = _episodes_key(cell) == _episodes_key(other)
             row.update(
                 status="bitwise" if same else "differs",
                 success=(a["success_rate"], b["success_rate"]),
@@ -75,6 +78,8 @@ def spread_table(reports: list[dict[str, Any]]) -> str:
     """The cells of several benchmark reports side by side (one column group per report,
     headed by its MuJoCo version): successes of n, the CoM fluctuation and the frame swings
     as mean [95 % BCa]; ``bitwise`` where every report's episodes are equal."""
+    from agents.benchmark import format_ci
+
     heads = [r["settings"].get("versions", {}).get("mujoco", "?") for r in reports]
     cells = [{(c["policy"], c["height_mm"]): c for c in r["results"]} for r in reports]
     lines = [
@@ -84,23 +89,18 @@ def spread_table(reports: list[dict[str, Any]]) -> str:
         "|---|---|" + "---|" * len(heads) + "---|",
     ]
 
-    def ci(c: dict[str, Any], key: str, digits: int) -> str:
-        x = c["ci"][key]
-        return f"{x['mean']:.{digits}f} [{x['lo']:.{digits}f}, {x['hi']:.{digits}f}]"
-
     for key in cells[0]:
         if not all(key in c for c in cells):
             continue
         row = [c[key] for c in cells]
         groups = []
         for c in row:
-            a = c["aggregate"]
+            a, ci = c["aggregate"], c["ci"]
             groups.append(
-                f"{a['n_success']} of {a['n_episodes']}; {ci(c, 'com_fluctuation_mm', 1)}; "
-                f"{ci(c, 'swing_x_deg', 2)}; {ci(c, 'swing_z_deg', 2)}"
+                f"{a['n_success']} of {a['n_episodes']}; {format_ci(ci['com_fluctuation_mm'])}; "
+                f"{format_ci(ci['swing_x_deg'], 2)}; {format_ci(ci['swing_z_deg'], 2)}"
             )
-        first = json.dumps(row[0]["episodes"], sort_keys=True)
-        same = all(json.dumps(c["episodes"], sort_keys=True) == first for c in row[1:])
+        same = len({_episodes_key(c) for c in row}) == 1
         lines.append(
             f"| {key[0]} | {key[1]:g} mm | "
             + " | ".join(groups)
